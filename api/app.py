@@ -1,0 +1,109 @@
+"""The FastAPI application factory."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import Depends, FastAPI
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import HTMLResponse, JSONResponse
+
+from api.deps import require_api_key
+from api.errors import install_error_handlers
+from api.middleware import BodySizeLimit
+from api.routes import catalog, health, jobs, stream
+from api.routes.health import VERSION
+from api.routes.responses import UNAUTHORIZED
+from api.settings import Settings
+from wmds_service.jobs import JobService, ServiceConfig
+
+DESCRIPTION = """Simulation jobs for the Wheeled Mobile Driving Simulator: submit a scenario with
+a control setup, follow it live over `WS /v1/jobs/{id}/stream?rate_hz=50&format=json|msgpack`,
+then fetch its metrics and artifacts (`run.mcap`, plots)."""
+
+
+def service_config(settings: Settings) -> ServiceConfig:
+    """The job service part of the settings."""
+    return ServiceConfig(
+        data_dir=settings.data_dir,
+        max_workers=settings.max_workers,
+        job_timeout_s=settings.job_timeout_s,
+        max_queued=settings.max_queued,
+        stream_queue_size=settings.stream_queue_size,
+        sample_every=settings.sample_every,
+    )
+
+
+def _with_catalog_enums(schema: dict[str, Any], choices: dict[str, list[str]]) -> dict[str, Any]:
+    """Declare the valid scenario and setup names as enums of the job request."""
+    request = schema.get("components", {}).get("schemas", {}).get("JobRequest", {})
+    for field, names in choices.items():
+        prop = request.get("properties", {}).get(field)
+        if prop is not None and names:
+            prop["enum"] = list(names)
+    return schema
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the app: routes, error handlers, body limit, API key, job service lifespan.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        Defaults to ``Settings()`` (environment).
+
+    Returns
+    -------
+    FastAPI
+        Start it with a lifespan-aware server (uvicorn, or ``TestClient`` as a context
+        manager): the lifespan opens the job store and starts the workers.
+    """
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        service = JobService(service_config(settings))
+        await service.start()
+        app.state.job_service = service
+        try:
+            yield
+        finally:
+            await service.stop()
+
+    app = FastAPI(
+        title="WMDS simulation service",
+        version=VERSION,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+        openapi_url=None,
+    )
+    app.state.settings = settings
+    app.state.choices = catalog.catalog_choices(settings)
+    install_error_handlers(app)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+
+    guarded = [Depends(require_api_key)] if settings.auth_enabled else []
+    guarded_responses = UNAUTHORIZED if settings.auth_enabled else {}
+    app.include_router(health.router)
+    for router in (catalog.router, jobs.router):
+        app.include_router(router, dependencies=guarded, responses=guarded_responses)
+    app.include_router(stream.router)
+
+    def openapi_schema() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = _with_catalog_enums(app.openapi(), app.state.choices)
+        return app.openapi_schema
+
+    @app.get("/openapi.json", include_in_schema=False, dependencies=guarded)
+    async def openapi_json() -> JSONResponse:
+        return JSONResponse(openapi_schema())
+
+    @app.get("/docs", include_in_schema=False, dependencies=guarded)
+    async def docs() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url="/openapi.json", title=app.title)
+
+    return app

@@ -1,0 +1,32 @@
+"""``GET /v1/scenarios`` and ``GET /v1/setups``: what a job can run."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from api.schemas import ScenarioOut, SetupOut
+from api.settings import Settings
+from wmds_service import runner
+
+router = APIRouter(prefix="/v1", tags=["catalog"])
+
+
+@router.get("/scenarios")
+async def list_scenarios() -> list[ScenarioOut]:
+    """Scenarios in the library (paper maneuvers, SUMO, highway-env, uploads)."""
+    return [ScenarioOut.from_info(info) for info in runner.list_scenarios()]
+
+
+@router.get("/setups")
+async def list_setups() -> list[SetupOut]:
+    """Control setups: kinOLC, dynOLC, kinCLC, dynCLC."""
+    return [SetupOut(name=name) for name in runner.list_setups()]
+
+
+def catalog_choices(settings: Settings) -> dict[str, list[str]]:
+    """Valid names by request field, for 422 bodies and the OpenAPI enums."""
+    del settings  # the catalog does not depend on settings (yet)
+    return {
+        "scenario": [info.name for info in runner.list_scenarios()],
+        "setup": list(runner.list_setups()),
+    }

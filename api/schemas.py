@@ -1,0 +1,189 @@
+"""Request and response bodies. Requests are strict: unknown fields, wrong types, NaN and
+infinities are rejected; each schema converts to or from a ``wmds_service`` value."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from datetime import datetime
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+from wmds_service.jobs import ArtifactInfo, Job, JobSpec, JobStatus
+from wmds_service.scenarios.base import ScenarioInfo
+
+MAX_DURATION_S = 3600.0
+MAX_PARAMS = 64
+
+ParamKey = Annotated[
+    str,
+    StringConstraints(
+        pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+$", max_length=128
+    ),
+]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+class JobRequest(_Strict):
+    """``POST /v1/jobs`` body."""
+
+    scenario: str = Field(min_length=1, max_length=100, description="Scenario name.")
+    setup: str = Field(min_length=1, max_length=32, description="Control setup.")
+    duration_s: float | None = Field(
+        default=None,
+        gt=0.0,
+        le=MAX_DURATION_S,
+        description="Simulated duration in s; null runs the scenario's own duration.",
+    )
+    params: dict[ParamKey, float] = Field(
+        default_factory=dict,
+        max_length=MAX_PARAMS,
+        description="Parameter overrides by dotted key (tire.cornering_stiffness_scale).",
+    )
+
+    def to_spec(self) -> JobSpec:
+        """The domain value."""
+        return JobSpec(
+            scenario=self.scenario,
+            setup=self.setup,
+            duration_s=self.duration_s,
+            params=dict(self.params),
+        )
+
+
+class JobSpecOut(BaseModel):
+    """What a job runs."""
+
+    scenario: str
+    setup: str
+    duration_s: float | None
+    params: dict[str, float]
+
+
+class JobOut(BaseModel):
+    """A job. ``metrics`` holds the headline metrics once it succeeded, ``error`` the message
+    of a failed job."""
+
+    id: str
+    status: JobStatus
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    spec: JobSpecOut
+    error: str | None
+    metrics: dict[str, float] | None
+
+    @classmethod
+    def from_job(cls, job: Job) -> JobOut:
+        """Map a store record."""
+        return cls(
+            id=job.id,
+            status=job.status,
+            created_at=job.created_at,
+            started_at=job.started_at,
+            finished_at=job.finished_at,
+            spec=JobSpecOut(
+                scenario=job.spec.scenario,
+                setup=job.spec.setup,
+                duration_s=job.spec.duration_s,
+                params=dict(job.spec.params),
+            ),
+            error=job.error,
+            metrics=None if job.summary is None else dict(job.summary),
+        )
+
+
+class JobPage(BaseModel):
+    """One page of jobs, newest first; pass ``next_cursor`` as ``cursor`` for the next."""
+
+    items: list[JobOut]
+    next_cursor: str | None
+
+
+class ArtifactOut(BaseModel):
+    """One file of a finished job."""
+
+    name: str
+    size_bytes: int
+    sha256: str
+
+    @classmethod
+    def from_info(cls, info: ArtifactInfo) -> ArtifactOut:
+        """Map a store record."""
+        return cls(name=info.name, size_bytes=info.size_bytes, sha256=info.sha256)
+
+
+class ArtifactList(BaseModel):
+    """A job's artifacts (empty until it succeeded)."""
+
+    job_id: str
+    artifacts: list[ArtifactOut]
+
+
+class ScenarioOut(BaseModel):
+    """A scenario in the library."""
+
+    name: str
+    source: str
+    description: str
+    duration_s: float
+    cueing_on_by_default: bool
+
+    @classmethod
+    def from_info(cls, info: ScenarioInfo) -> ScenarioOut:
+        """Map a scenario record."""
+        return cls(
+            name=info.name,
+            source=info.source,
+            description=info.description,
+            duration_s=info.duration_s,
+            cueing_on_by_default=info.cueing_on_by_default,
+        )
+
+
+class SetupOut(BaseModel):
+    """A control setup (paper §3.4)."""
+
+    name: str
+
+
+class Health(BaseModel):
+    """``GET /healthz``."""
+
+    status: str
+    version: str
+    running: int
+    max_workers: int
+    queued: int
+
+    @classmethod
+    def from_counts(cls, version: str, counts: Mapping[str, int]) -> Health:
+        """Map the service's counters."""
+        return cls(status="ok", version=version, **counts)
+
+
+class ErrorDetail(BaseModel):
+    """One thing wrong with a request."""
+
+    loc: list[str | int]
+    field: str
+    msg: str
+    type: str
+    choices: list[str] | None = None
+
+
+class ValidationErrorResponse(BaseModel):
+    """422 body."""
+
+    detail: list[ErrorDetail]
+
+
+class ErrorResponse(BaseModel):
+    """Body of 401, 404, 409, 413 and 429 responses."""
+
+    detail: str
+    status: str | None = None
+    job_id: str | None = None

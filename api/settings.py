@@ -1,0 +1,63 @@
+"""Service settings: environment variables with the ``WMDS_`` prefix, overridden by CLI flags."""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+from pathlib import Path
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+def _cpu_count() -> int:
+    return os.cpu_count() or 1
+
+
+class Settings(BaseSettings):
+    """How ``wmds serve`` runs.
+
+    Every field reads ``WMDS_<FIELD>`` from the environment (``WMDS_API_KEY``,
+    ``WMDS_MAX_WORKERS``, ...); keyword arguments (the CLI flags) win over the environment.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="WMDS_", extra="ignore", frozen=True)
+
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=0, le=65535)
+    data_dir: Path = Path("./wmds-data")
+    api_key: SecretStr | None = Field(
+        default=None, description="When set, every endpoint but /healthz needs this bearer token."
+    )
+    insecure: bool = Field(
+        default=False, description="Allow a non-loopback bind address without an API key."
+    )
+    max_workers: int = Field(default_factory=_cpu_count, ge=1, description="Jobs run at once.")
+    job_timeout_s: float = Field(default=1800.0, gt=0.0, description="Wall time limit per job.")
+    max_queued: int = Field(default=1000, ge=1, description="Queued jobs before 429.")
+    max_body_bytes: int = Field(default=64 * 1024, ge=1024, description="Request body limit.")
+    stream_queue_size: int = Field(
+        default=1024, ge=1, description="Frames buffered per stream subscriber."
+    )
+    sample_every: int = Field(default=20, ge=1, description="Simulation steps per frame.")
+    log_level: str = "info"
+
+    @field_validator("api_key", mode="before")
+    @classmethod
+    def _empty_key_is_none(cls, value: object) -> object:
+        return None if value == "" else value
+
+    @property
+    def auth_enabled(self) -> bool:
+        """Whether requests must carry the API key."""
+        return self.api_key is not None
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an address or ``localhost``) only listens on the loopback interface."""
+    if host.lower() in ("localhost", "localhost."):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False

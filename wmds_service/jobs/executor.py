@@ -1,0 +1,362 @@
+"""Job executor: at most N worker processes at a time, one per job, the rest queued.
+
+Each job runs in ``python -m wmds_service.jobs.worker`` in its own session (process group), so
+a crash, a hang past the time limit or a cancel kills that job's processes and nothing else.
+The executor runs on the server's event loop; the store's compare-and-set decides every race
+(a cancel against the worker finishing, the dispatcher against a cancel of a queued job).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import os
+import signal
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import msgpack
+
+import wmds_service
+from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
+from wmds_service.jobs.store import JobStore
+from wmds_service.jobs.streams import StreamHub
+from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE, WORKER_MODULE
+
+log = logging.getLogger(__name__)
+
+RESTARTED = "server restarted during run"
+STOPPED = "server stopped during run"
+
+EndMessage = Callable[[Job], dict[str, object]]
+
+
+def kill_group(pid: int) -> None:
+    """SIGKILL the process group led by ``pid`` (a worker and anything it started)."""
+    for kill in (os.killpg, os.kill):
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            kill(pid, signal.SIGKILL)
+
+
+def is_worker_of(pid: int, job_id: str) -> bool:
+    """Whether ``pid`` is a live worker process of ``job_id`` (so a reused pid is left alone)."""
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z" and WORKER_MODULE.encode() in cmdline and job_id.encode() in cmdline
+
+
+def _describe_exit(returncode: int | None) -> str:
+    if returncode is None:
+        return "worker process ended"
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        return f"worker process was killed by {name}"
+    return f"worker process exited with status {returncode}"
+
+
+def _log_tail(path: Path, limit: int = 400) -> str:
+    try:
+        with path.open("rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - limit))
+            text = f.read().decode(errors="replace")
+    except OSError:
+        return ""
+    lines = [line for line in text.strip().splitlines() if line.strip()]
+    return lines[-1].strip() if lines else ""
+
+
+class JobExecutor:
+    """Runs queued jobs in worker processes.
+
+    Parameters
+    ----------
+    store : JobStore
+        The job store.
+    hub : StreamHub
+        Where frames of running jobs go.
+    jobs_dir : Path
+        Parent of the per-job folders.
+    end_message : callable
+        Builds the stream's end message from a finished job.
+    max_workers : int
+        Jobs running at the same time.
+    job_timeout_s : float
+        Wall time limit per job, s.
+    sample_every : int
+        Simulation steps between frames.
+    """
+
+    def __init__(
+        self,
+        store: JobStore,
+        hub: StreamHub,
+        jobs_dir: Path,
+        end_message: EndMessage,
+        *,
+        max_workers: int,
+        job_timeout_s: float,
+        sample_every: int = 20,
+    ) -> None:
+        if max_workers < 1:
+            raise ValueError("max_workers must be at least 1")
+        self.store = store
+        self.hub = hub
+        self.jobs_dir = jobs_dir
+        self.max_workers = max_workers
+        self.job_timeout_s = job_timeout_s
+        self.sample_every = sample_every
+        self._end_message = end_message
+        self._tasks: dict[str, asyncio.Task[None]] = {}
+        self._procs: dict[str, asyncio.subprocess.Process] = {}
+        self._wake: asyncio.Event | None = None
+        self._dispatcher: asyncio.Task[None] | None = None
+
+    # -- life cycle ------------------------------------------------------------------------
+
+    async def start(self) -> None:
+        """Reconcile the store with reality, then start dispatching queued jobs."""
+        self.recover()
+        self._wake = asyncio.Event()
+        self._dispatcher = asyncio.create_task(self._dispatch(), name="wmds-dispatcher")
+        self.notify()
+
+    def recover(self) -> list[Job]:
+        """Fail jobs left running by a previous server and kill their leftover workers."""
+        failed = []
+        for job in self.store.with_status(JobStatus.RUNNING):
+            if job.pid is not None and is_worker_of(job.pid, job.id):
+                log.warning("killing leftover worker %d of job %s", job.pid, job.id)
+                kill_group(job.pid)
+            self._seal_stream(job.id)
+            updated = self.store.transition(
+                job.id, JobStatus.RUNNING, JobStatus.FAILED, error=RESTARTED
+            )
+            if updated is not None:
+                failed.append(updated)
+        return failed
+
+    async def stop(self) -> None:
+        """Stop dispatching, kill running workers, mark their jobs failed."""
+        if self._dispatcher is not None:
+            self._dispatcher.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._dispatcher
+            self._dispatcher = None
+        tasks = list(self._tasks.values())
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+    @property
+    def running_count(self) -> int:
+        """Jobs with a worker slot."""
+        return len(self._tasks)
+
+    def notify(self) -> None:
+        """Wake the dispatcher: a job was queued or a slot freed."""
+        if self._wake is not None:
+            self._wake.set()
+
+    # -- dispatch --------------------------------------------------------------------------
+
+    async def _dispatch(self) -> None:
+        assert self._wake is not None
+        while True:
+            await self._wake.wait()
+            self._wake.clear()
+            try:
+                self._fill_slots()
+            except Exception:
+                log.exception("dispatching queued jobs failed")
+
+    def _fill_slots(self) -> None:
+        while len(self._tasks) < self.max_workers:
+            job = self.store.next_queued()
+            if job is None:
+                return
+            started = self.store.transition(job.id, JobStatus.QUEUED, JobStatus.RUNNING)
+            if started is None:
+                continue  # cancelled meanwhile
+            task = asyncio.create_task(self._run(started), name=f"wmds-job-{job.id}")
+            self._tasks[job.id] = task
+            task.add_done_callback(lambda _t, job_id=job.id: self._slot_freed(job_id))
+
+    def _slot_freed(self, job_id: str) -> None:
+        self._tasks.pop(job_id, None)
+        self.notify()
+
+    # -- one job ---------------------------------------------------------------------------
+
+    def job_dir(self, job_id: str) -> Path:
+        """The folder of one job."""
+        return self.jobs_dir / job_id
+
+    async def _run(self, job: Job) -> None:
+        job_dir = self.job_dir(job.id)
+        try:
+            job_dir.mkdir(parents=True, exist_ok=True)
+            config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every}
+            (job_dir / "job.json").write_text(json.dumps(config, indent=2))
+            with (job_dir / "worker.log").open("ab") as log_file:
+                proc = await asyncio.create_subprocess_exec(
+                    sys.executable,
+                    "-m",
+                    WORKER_MODULE,
+                    job.id,
+                    str(job_dir),
+                    stdin=asyncio.subprocess.PIPE,
+                    stdout=asyncio.subprocess.PIPE,
+                    stderr=log_file,
+                    start_new_session=True,
+                    env=self._worker_env(),
+                )
+        except OSError as error:
+            self._finish(job.id, JobStatus.FAILED, error=f"could not start worker: {error}")
+            return
+        self._procs[job.id] = proc
+        self.store.set_pid(job.id, proc.pid)
+        current = self.store.get(job.id)
+        if current is None or current.status is not JobStatus.RUNNING:
+            kill_group(proc.pid)  # cancelled while the process was starting
+        try:
+            async with asyncio.timeout(self.job_timeout_s):
+                final = await self._pump(job.id, proc)
+                await proc.wait()
+        except TimeoutError:
+            kill_group(proc.pid)
+            await proc.wait()
+            self._finish(
+                job.id,
+                JobStatus.FAILED,
+                error=f"job exceeded its time limit of {self.job_timeout_s:g} s",
+            )
+            return
+        except asyncio.CancelledError:
+            kill_group(proc.pid)
+            with contextlib.suppress(ProcessLookupError):
+                await asyncio.shield(proc.wait())
+            self._finish(job.id, JobStatus.FAILED, error=STOPPED)
+            raise
+        finally:
+            kill_group(proc.pid)  # anything the worker left behind in its group
+            self._procs.pop(job.id, None)
+            if proc.stdin is not None:
+                proc.stdin.close()
+        self._conclude(job.id, final, proc.returncode, job_dir)
+
+    async def _pump(
+        self, job_id: str, proc: asyncio.subprocess.Process
+    ) -> Mapping[str, object] | None:
+        """Forward frames to the hub until the worker closes its pipe; return its last word."""
+        assert proc.stdout is not None
+        unpacker = msgpack.Unpacker(raw=False)
+        final: Mapping[str, object] | None = None
+        while data := await proc.stdout.read(1 << 16):
+            unpacker.feed(data)
+            for message in unpacker:
+                kind = message.get("type") if isinstance(message, dict) else None
+                if kind == "frame":
+                    self.hub.publish(job_id, message["frame"])
+                elif kind in ("done", "error"):
+                    final = message
+        return final
+
+    def _conclude(
+        self,
+        job_id: str,
+        final: Mapping[str, object] | None,
+        returncode: int | None,
+        job_dir: Path,
+    ) -> None:
+        if final is not None and final.get("type") == "done":
+            artifacts = [ArtifactInfo(**a) for a in final.get("artifacts", ())]  # type: ignore[attr-defined]
+            summary = final.get("summary")
+            self._finish(
+                job_id,
+                JobStatus.SUCCEEDED,
+                summary=summary if isinstance(summary, dict) else {},
+                artifacts=artifacts,
+            )
+        elif final is not None:
+            self._finish(job_id, JobStatus.FAILED, error=str(final.get("message")))
+        else:
+            reason = _describe_exit(returncode)
+            tail = _log_tail(job_dir / "worker.log")
+            self._finish(job_id, JobStatus.FAILED, error=f"{reason}: {tail}" if tail else reason)
+
+    def _finish(
+        self,
+        job_id: str,
+        status: JobStatus,
+        *,
+        error: str | None = None,
+        summary: Mapping[str, float] | None = None,
+        artifacts: Sequence[ArtifactInfo] = (),
+    ) -> None:
+        """Running -> ``status`` if still running (a cancel may have won), then end streams."""
+        self._seal_stream(job_id)
+        job = self.store.transition(
+            job_id,
+            JobStatus.RUNNING,
+            status,
+            error=error,
+            summary=summary,
+            artifacts=artifacts,
+        )
+        if job is not None:
+            self.hub.close(job_id, self._end_message(job))
+
+    def _seal_stream(self, job_id: str) -> None:
+        """Give a killed worker's partial frame recording its final name, for replay."""
+        part = self.job_dir(job_id) / (STREAM_FILE + PART_SUFFIX)
+        with contextlib.suppress(FileNotFoundError):
+            os.replace(part, self.job_dir(job_id) / STREAM_FILE)
+
+    @staticmethod
+    def _worker_env() -> dict[str, str]:
+        env = dict(os.environ)
+        # the worker imports wmds_service from the same tree as the server, installed or not
+        root = str(Path(wmds_service.__file__).resolve().parent.parent)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
+        env.setdefault("PYTHONUNBUFFERED", "1")
+        return env
+
+    # -- cancel ----------------------------------------------------------------------------
+
+    def cancel(self, job: Job) -> Job | None:
+        """Cancel a queued or running job; None when it is already finished.
+
+        Parameters
+        ----------
+        job : Job
+            The job as last read.
+
+        Returns
+        -------
+        Job or None
+            The cancelled job, or None if it reached a final state first.
+        """
+        for _ in range(3):
+            if job.status.is_terminal:
+                return None
+            updated = self.store.transition(job.id, job.status, JobStatus.CANCELLED)
+            if updated is not None:
+                proc = self._procs.get(job.id)
+                if proc is not None:
+                    kill_group(proc.pid)
+                self.hub.close(job.id, self._end_message(updated))
+                return updated
+            fresh = self.store.get(job.id)
+            if fresh is None:
+                return None
+            job = fresh
+        return None

@@ -1,0 +1,223 @@
+"""Worker process: runs one job and reports to the server through its stdout pipe.
+
+Started by the executor as ``python -m wmds_service.jobs.worker JOB_ID JOB_DIR`` in a new
+process group (libsumo holds one simulation per process, numba and SUMO state stay per job).
+
+Protocol: the worker writes msgpack maps to the pipe it got as stdout, ``{"type": "frame",
+"frame": {...}}`` during the run and one final ``{"type": "done", "summary": {...},
+"artifacts": [...]}`` or ``{"type": "error", "message": "..."}``. Everything else the run
+prints goes to stderr (the job's ``worker.log``). The server keeps the worker's stdin open and
+never writes to it: end of file there means the server died, and the worker kills its group.
+
+Files in ``JOB_DIR``: ``job.json`` (input), ``work/`` (the run writes here), ``artifacts/``
+(each finished file is moved here by an atomic rename after its sha256 is taken),
+``stream.msgpack`` (the frames, for replay; written as ``stream.msgpack.part`` first).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import traceback
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import IO, Any
+
+import msgpack
+
+from wmds_service.jobs.models import ArtifactInfo, JobSpec
+
+WORKER_MODULE = "wmds_service.jobs.worker"
+STREAM_FILE = "stream.msgpack"
+PART_SUFFIX = ".part"
+
+
+def plain_frame(frame: Mapping[str, Any]) -> dict[str, float | int | None]:
+    """A frame with plain Python numbers; NaN and infinities become None (JSON has neither)."""
+    out: dict[str, float | int | None] = {}
+    for key, value in frame.items():
+        if key == "seq":
+            out[key] = int(value)
+            continue
+        number = float(value)
+        out[str(key)] = number if math.isfinite(number) else None
+    return out
+
+
+def summarize(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """Headline metrics of a run: the finite numbers at the top level and one level down.
+
+    Nested keys are joined with a dot (``ax.rms``). Lists and deeper levels (CDFs, series)
+    stay in ``metrics.json`` only.
+    """
+    out: dict[str, float] = {}
+
+    def take(key: str, value: object) -> None:
+        if isinstance(value, bool):
+            return
+        if isinstance(value, int | float):
+            number = float(value)
+            if math.isfinite(number):
+                out[key] = number
+
+    for key, value in metrics.items():
+        if isinstance(value, Mapping):
+            for sub, inner in value.items():
+                take(f"{key}.{sub}", inner)
+        else:
+            take(str(key), value)
+    return out
+
+
+def sha256_file(path: Path) -> str:
+    """Hex sha256 of a file's content."""
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def publish_artifacts(work_dir: Path, artifact_dir: Path) -> list[ArtifactInfo]:
+    """Hash every file under ``work_dir`` and rename it into ``artifact_dir``.
+
+    A file appears under its final name only complete (rename within one file system), so
+    a reader never sees a partial artifact.
+    """
+    infos = []
+    for path in sorted(p for p in work_dir.rglob("*") if p.is_file()):
+        name = path.relative_to(work_dir).as_posix()
+        with path.open("rb") as f:
+            os.fsync(f.fileno())
+        info = ArtifactInfo(name=name, size_bytes=path.stat().st_size, sha256=sha256_file(path))
+        target = artifact_dir / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(path, target)
+        infos.append(info)
+    artifact_dir.mkdir(parents=True, exist_ok=True)
+    _fsync_dir(artifact_dir)
+    return infos
+
+
+def _watch_parent(stdin: IO[bytes]) -> None:
+    """Block on stdin; at end of file the server is gone, so take the process group down."""
+    try:
+        while stdin.read(65536):
+            pass
+    finally:
+        os.killpg(os.getpgrp(), signal.SIGKILL)
+
+
+class _Channel:
+    """Messages to the server, one msgpack map each."""
+
+    def __init__(self, fd: int) -> None:
+        self._out = os.fdopen(fd, "wb")
+        self._lock = threading.Lock()
+
+    def send(self, message: Mapping[str, object]) -> None:
+        data = msgpack.packb(message, use_bin_type=True)
+        with self._lock:
+            self._out.write(data)
+            self._out.flush()
+
+
+def run_job(
+    job_dir: Path,
+    send: Callable[[Mapping[str, object]], None],
+    run: Callable[..., Mapping[str, Any]],
+) -> int:
+    """Run the job described by ``job_dir/job.json`` and report through ``send``.
+
+    Parameters
+    ----------
+    job_dir : Path
+        The job's folder.
+    send : callable
+        Takes one message dict.
+    run : callable
+        :func:`wmds_service.runner.run_to_directory`.
+
+    Returns
+    -------
+    int
+        Process exit status: 0 on success, 1 on failure.
+    """
+    config = json.loads((job_dir / "job.json").read_text())
+    spec = JobSpec.from_dict(config["spec"])
+    work_dir = job_dir / "work"
+    work_dir.mkdir(parents=True, exist_ok=True)
+    stream_part = job_dir / (STREAM_FILE + PART_SUFFIX)
+    with stream_part.open("wb") as record:
+
+        def on_sample(frame: Mapping[str, Any]) -> None:
+            plain = plain_frame(frame)
+            record.write(msgpack.packb(plain))
+            send({"type": "frame", "frame": plain})
+
+        try:
+            metrics = run(
+                spec.scenario,
+                spec.setup,
+                work_dir,
+                duration_s=spec.duration_s,
+                params=dict(spec.params) or None,
+                on_sample=on_sample,
+                sample_every=int(config.get("sample_every", 20)),
+                seed=int(config.get("seed", 0)),
+            )
+            summary = summarize(metrics)
+        except Exception as error:  # every failure is the job's, reported to the server
+            traceback.print_exc()
+            send({"type": "error", "message": str(error) or type(error).__name__})
+            return 1
+    os.replace(stream_part, job_dir / STREAM_FILE)
+    artifacts = publish_artifacts(work_dir, job_dir / "artifacts")
+    send(
+        {
+            "type": "done",
+            "summary": summary,
+            "artifacts": [
+                {"name": a.name, "size_bytes": a.size_bytes, "sha256": a.sha256} for a in artifacts
+            ],
+        }
+    )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: ``python -m wmds_service.jobs.worker JOB_ID JOB_DIR``."""
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print("usage: python -m wmds_service.jobs.worker JOB_ID JOB_DIR", file=sys.stderr)
+        return 2
+    job_dir = Path(args[1])
+    # The pipe is ours alone: stray prints of the run (SUMO, numba) go to the log instead.
+    channel = _Channel(os.dup(1))
+    os.dup2(2, 1)
+    threading.Thread(target=_watch_parent, args=(sys.stdin.buffer,), daemon=True).start()
+
+    try:
+        from wmds_service.runner import run_to_directory
+    except Exception as error:
+        traceback.print_exc()
+        channel.send({"type": "error", "message": f"cannot load the simulation: {error}"})
+        return 1
+    return run_job(job_dir, channel.send, run_to_directory)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
