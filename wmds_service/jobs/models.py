@@ -68,7 +68,7 @@ class JobSpec:
         return {
             "scenario": self.scenario,
             "setup": self.setup,
-            "duration_s": self.duration_s,
+            "duration_s": None if self.duration_s is None else float(self.duration_s),
             "params": {key: float(self.params[key]) for key in sorted(self.params)},
         }
 
