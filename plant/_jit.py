@@ -4,17 +4,52 @@ Every hot kernel is written once as plain Python on floats and float64 arrays an
 with :func:`kernel`. The wrapper compiles it with numba (``nopython``, cached on disk) unless
 ``WMDS_NO_JIT=1`` is set in the environment, in which case the very same function runs as
 plain Python. Tests run both paths and compare them.
+
+numba's on-disk cache of a function is not invalidated when a kernel it calls, defined in
+another file, changes. So the cache directory is keyed by a hash of all kernel sources
+(``plant/`` and ``wmds_service/control/``): any edit gives a fresh cache, and a second
+process with unchanged sources pays no compile.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import TypeVar
 
 F = TypeVar("F", bound=Callable[..., object])
 
 JIT_ENABLED: bool = os.environ.get("WMDS_NO_JIT", "0") not in ("1", "true", "yes")
+
+_ROOT = Path(__file__).resolve().parents[1]
+_KERNEL_DIRS = (_ROOT / "plant", _ROOT / "wmds_service" / "control")
+
+
+def kernel_source_hash() -> str:
+    """sha256 (first 16 hex digits) over the sources of every compiled kernel."""
+    h = hashlib.sha256()
+    for d in _KERNEL_DIRS:
+        for path in sorted(d.rglob("*.py")):
+            h.update(path.name.encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _configure_cache() -> None:
+    if "NUMBA_CACHE_DIR" in os.environ and not os.environ.get("WMDS_NUMBA_CACHE_KEYED"):
+        return  # the user chose a cache directory
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wmds" / "numba"
+    os.environ["NUMBA_CACHE_DIR"] = str(base / kernel_source_hash())
+    os.environ["WMDS_NUMBA_CACHE_KEYED"] = "1"
+    import numba.core.config
+
+    numba.core.config.reload_config()
+
+
+if JIT_ENABLED:
+    _configure_cache()
 
 
 def kernel(func: F) -> F:
@@ -23,4 +58,4 @@ def kernel(func: F) -> F:
         return func
     import numba
 
-    return numba.njit(cache=True, fastmath=False, error_model="numpy")(func)  # type: ignore[return-value]
+    return numba.njit(cache=True, error_model="numpy")(func)  # type: ignore[return-value]

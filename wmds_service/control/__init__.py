@@ -1,0 +1,1 @@
+"""The control chain: motion cueing (MCA) -> motion control (MC) -> closed loop (setups)."""

@@ -1,0 +1,199 @@
+"""The closed loop: reference -> MCA -> (PI) -> MC -> plant, one compiled loop over steps.
+
+``controller_step`` is the whole controller for one step (pure: reads arrays, writes its
+outputs). ``run_chunk`` advances controller and plant over a range of steps, recording every
+step into preallocated arrays, so the caller can hand finished chunks to live consumers.
+
+PI disturbance rejection (paper §3.4.3, Fig. 8): the error between the previous step's MCA
+demand and the latest IMU sample (the measurement that belongs to it) is integrated; the
+command to MC is demand + Kp e + integral. Open-loop setups use only the yaw orientation.
+State source for MC and washout: ``calculated`` integrates the IMU from the known initial
+state (the paper's toolchain, §4.2 suspects it for kinOLC's drift); ``ideal`` reads the
+plant's true state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant._jit import kernel
+from plant.layout import X, Y
+from plant.model import plant_step
+from wmds_service.control.allocation import distribute_forces, wheel_loads
+from wmds_service.control.cueing import tilt_target, tilt_track, washout_accel
+from wmds_service.control.layout import CS, D, REF, C
+from wmds_service.control.motion_control import wheel_command
+
+FloatArray = NDArray[np.float64]
+
+
+def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
+    """Controller state that starts from the plant's known initial state.
+
+    The estimator integrates the previous step's IMU sample, so it starts one step back:
+    its first update lands exactly on ``x0``.
+    """
+    cs = np.zeros(CS.N)
+    cs[CS.PSI_EST] = x0[X.PSI] - x0[X.YAW_RATE] * dt
+    cs[CS.VX_EST] = x0[X.VEL_X]
+    cs[CS.VY_EST] = x0[X.VEL_Y]
+    cs[CS.PX_EST] = x0[X.POS_X] - x0[X.VEL_X] * dt
+    cs[CS.PY_EST] = x0[X.POS_Y] - x0[X.VEL_Y] * dt
+    return cs
+
+
+def initial_outputs(x0: FloatArray) -> FloatArray:
+    """Plant outputs "before step 0": at rest in acceleration, encoders at x0."""
+    y = np.zeros(Y.N)
+    y[Y.IMU_YAW_RATE] = x0[X.YAW_RATE]
+    for i in range(3):
+        y[Y.STEER_ANGLE + i] = x0[X.DELTA + i]
+        y[Y.WHEEL_SPEED + i] = x0[X.OMEGA + i]
+    return y
+
+
+@kernel
+def controller_step(
+    cs: FloatArray, y_meas: FloatArray, x_true: FloatArray, ref: FloatArray, c: FloatArray,
+    u: FloatArray, cs_new: FloatArray, d: FloatArray,
+) -> None:
+    """One controller step.
+
+    Parameters
+    ----------
+    cs : (CS.N,) controller state; ``cs_new`` receives the next one
+    y_meas : (Y.N,) the latest plant outputs (sensors of the previous step)
+    x_true : (X.N,) the plant's true state (used only by the ``ideal`` state source)
+    ref : (REF.N,) reference vehicle sample
+    c : (C.N,) control parameter vector
+    u : (U.N,) receives the hub torque and steer angle demands
+    d : (D.N,) receives diagnostics
+    """
+    dt = c[C.DT]
+    g = c[C.G]
+    for j in range(CS.N):
+        cs_new[j] = cs[j]
+
+    # ---- state source: calculated from the IMU (semi-implicit, like the plant) or ideal
+    psi = cs[CS.PSI_EST]
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    axm = y_meas[Y.IMU_AX]
+    aym = y_meas[Y.IMU_AY]
+    vx_e = cs[CS.VX_EST] + (cp * axm - sp * aym) * dt
+    vy_e = cs[CS.VY_EST] + (sp * axm + cp * aym) * dt
+    r = y_meas[Y.IMU_YAW_RATE] + y_meas[Y.IMU_YAW_ACC] * dt
+    psi_new = psi + r * dt
+    px_e = cs[CS.PX_EST] + vx_e * dt
+    py_e = cs[CS.PY_EST] + vy_e * dt
+    cs_new[CS.PSI_EST] = psi_new
+    cs_new[CS.VX_EST] = vx_e
+    cs_new[CS.VY_EST] = vy_e
+    cs_new[CS.PX_EST] = px_e
+    cs_new[CS.PY_EST] = py_e
+    if c[C.STATE_SRC] > 0.5:
+        psi_new = x_true[X.PSI]
+        vx_e = x_true[X.VEL_X]
+        vy_e = x_true[X.VEL_Y]
+        r = x_true[X.YAW_RATE]
+        px_e = x_true[X.POS_X]
+        py_e = x_true[X.POS_Y]
+    cpn = math.cos(psi_new)
+    spn = math.sin(psi_new)
+    vxb = cpn * vx_e + spn * vy_e
+    vyb = -spn * vx_e + cpn * vy_e
+
+    # ---- MCA: tilt coordination, washout, full yaw (paper §3.1)
+    ax_ref = ref[REF.AX]
+    ay_ref = ref[REF.AY]
+    tx = cs[CS.TILT_X]
+    ty = cs[CS.TILT_Y]
+    if c[C.TC_ON] > 0.5:
+        tx, txr = tilt_track(tx, cs[CS.TILT_X_RATE], tilt_target(ax_ref, g, c[C.TC_MAX]),
+                             c[C.TC_RATE], c[C.TC_ACC], dt)
+        ty, tyr = tilt_track(ty, cs[CS.TILT_Y_RATE], tilt_target(ay_ref, g, c[C.TC_MAX]),
+                             c[C.TC_RATE], c[C.TC_ACC], dt)
+        cs_new[CS.TILT_X] = tx
+        cs_new[CS.TILT_X_RATE] = txr
+        cs_new[CS.TILT_Y] = ty
+        cs_new[CS.TILT_Y_RATE] = tyr
+    ax_dem = ax_ref - g * math.sin(tx)
+    ay_dem = ay_ref - g * math.sin(ty)
+    if c[C.WO_ON] > 0.5:
+        wxb, wyb = washout_accel(px_e, py_e, vx_e, vy_e, psi_new, c[C.WO_KV], c[C.WO_KD])
+        ax_dem += wxb
+        ay_dem += wyb
+    yaw_dem = ref[REF.YAW_ACC]
+
+    # ---- PI disturbance rejection on the measured accelerations (CLC setups)
+    ax_cmd = ax_dem
+    ay_cmd = ay_dem
+    yaw_cmd = yaw_dem
+    if c[C.CLOSED] > 0.5:
+        ex = cs[CS.AX_DEM_PREV] - y_meas[Y.IMU_AX]
+        ey = cs[CS.AY_DEM_PREV] - y_meas[Y.IMU_AY]
+        ez = cs[CS.YAW_DEM_PREV] - y_meas[Y.IMU_YAW_ACC]
+        lim_a = c[C.ILIM_A]
+        lim_z = c[C.ILIM_YAW]
+        ix = min(max(cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+        iy = min(max(cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+        iz = min(max(cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
+        cs_new[CS.I_AX] = ix
+        cs_new[CS.I_AY] = iy
+        cs_new[CS.I_YAW] = iz
+        ax_cmd += c[C.KP_AX] * ex + ix
+        ay_cmd += c[C.KP_AY] * ey + iy
+        yaw_cmd += c[C.KP_YAW] * ez + iz
+    cs_new[CS.AX_DEM_PREV] = ax_dem
+    cs_new[CS.AY_DEM_PREV] = ay_dem
+    cs_new[CS.YAW_DEM_PREV] = yaw_dem
+
+    # ---- MC: force/moment demand, Newton wheel loads, equal-utilisation distribution
+    m = c[C.MASS]
+    fz = np.empty(3)
+    wheel_loads(ax_cmd, ay_cmd, m, g, c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], fz)
+    f = np.empty(6)
+    util = distribute_forces(
+        m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
+        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f)
+    for i in range(3):
+        wx = c[C.WHEEL_X + i]
+        wy = c[C.WHEEL_Y + i]
+        vwx = vxb - r * wy
+        vwy = vyb + r * wx
+        delta_dem, torque, alpha = wheel_command(
+            vwx, vwy, f[2 * i], f[2 * i + 1], y_meas[Y.STEER_ANGLE + i], c[C.DYNAMIC],
+            c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
+            int(c[C.ROOT_MODE]), c[C.ROOT_STEP])
+        u[i] = torque
+        u[3 + i] = delta_dem
+        d[D.SLIP_DEM + i] = alpha
+        d[D.FZ_EST + i] = fz[i]
+        d[D.F_DEM + i] = math.hypot(f[2 * i], f[2 * i + 1])
+    d[D.AX_DEM] = ax_dem
+    d[D.AY_DEM] = ay_dem
+    d[D.YAW_ACC_DEM] = yaw_dem
+    d[D.AX_CMD] = ax_cmd
+    d[D.AY_CMD] = ay_cmd
+    d[D.YAW_ACC_CMD] = yaw_cmd
+    d[D.TILT_X] = tx
+    d[D.TILT_Y] = ty
+    d[D.UTIL_MAX] = util
+
+
+@kernel
+def run_chunk(
+    k0: int, k1: int, refs: FloatArray, noise: FloatArray, pp: FloatArray, tp: FloatArray,
+    c: FloatArray, xs: FloatArray, ys: FloatArray, css: FloatArray, us: FloatArray,
+    ds: FloatArray, y_prev: FloatArray,
+) -> None:
+    """Advance steps k0..k1-1. ``xs``/``css`` hold states (n+1 rows), ``ys``, ``us``,
+    ``ds`` per-step outputs (n rows); ``y_prev`` the plant outputs before step k0 (updated)."""
+    for k in range(k0, k1):
+        controller_step(css[k], y_prev, xs[k], refs[k], c, us[k], css[k + 1], ds[k])
+        plant_step(xs[k], us[k], noise[k], pp, tp, xs[k + 1], ys[k])
+        for j in range(y_prev.shape[0]):
+            y_prev[j] = ys[k, j]

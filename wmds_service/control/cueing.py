@@ -1,0 +1,70 @@
+"""Motion cueing algorithm (paper §3.1, Fig. 3): tilt coordination, washout, full yaw.
+
+The vehicle's translational acceleration is rendered partly by tilting the cabin (the
+gravity component g·sin(theta) in the cabin frame) and the rest by translating the base.
+The tilt follows its target asin(a/g) as fast as the perception thresholds allow: a
+time-optimal tracker bounded in rate and acceleration (0.1 rad/s, 0.1 rad/s², paper §3.1).
+Washout adds -(v/tau_v + d/tau_d²) of the measured/estimated base motion so the base returns
+to the middle of its workspace. Yaw acceleration is passed through in full.
+"""
+
+from __future__ import annotations
+
+import math
+
+from plant._jit import kernel
+
+
+@kernel
+def tilt_track(
+    theta: float, rate: float, target: float, rate_max: float, acc_max: float, dt: float
+) -> tuple[float, float]:
+    """One step of a rate- and acceleration-limited tracker of ``target`` [rad].
+
+    The desired rate is the fastest that can still stop at the target under ``acc_max``
+    (sqrt(2 a |e|)), capped by ``rate_max``; the rate moves toward it by at most
+    ``acc_max * dt``. Returns (theta, rate) after the step; |rate| <= rate_max and
+    |d rate / dt| <= acc_max hold exactly.
+    """
+    err = target - theta
+    v_stop = math.sqrt(2.0 * acc_max * abs(err))
+    # inside one step of the target, settle linearly instead of overshooting
+    v_lin = abs(err) / dt
+    v_des = min(rate_max, v_stop, v_lin)
+    v_des = math.copysign(v_des, err)
+    dv = v_des - rate
+    dv_max = acc_max * dt
+    if dv > dv_max:
+        dv = dv_max
+    elif dv < -dv_max:
+        dv = -dv_max
+    rate_new = rate + dv
+    if rate_new > rate_max:
+        rate_new = rate_max
+    elif rate_new < -rate_max:
+        rate_new = -rate_max
+    return theta + rate_new * dt, rate_new
+
+
+@kernel
+def tilt_target(accel: float, g: float, max_angle: float) -> float:
+    """Tilt angle whose gravity component renders ``accel`` [m/s²], within ``max_angle``."""
+    s = accel / g
+    smax = math.sin(max_angle)
+    if s > smax:
+        s = smax
+    elif s < -smax:
+        s = -smax
+    return math.asin(s)
+
+
+@kernel
+def washout_accel(
+    px: float, py: float, vx: float, vy: float, psi: float, kv: float, kd: float
+) -> tuple[float, float]:
+    """Washout acceleration in the platform frame from earth-frame displacement/velocity."""
+    ax_e = -(kv * vx + kd * px)
+    ay_e = -(kv * vy + kd * py)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    return c * ax_e + s * ay_e, -s * ax_e + c * ay_e

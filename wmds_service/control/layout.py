@@ -1,0 +1,95 @@
+"""Named indices of the control chain's float64 arrays."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class REF(IntEnum):
+    """Reference (simulated vehicle) sample per step, vehicle frame."""
+
+    AX = 0  # m/s^2
+    AY = 1  # m/s^2
+    YAW_RATE = 2  # rad/s
+    YAW_ACC = 3  # rad/s^2
+    N = 4
+
+
+class CS(IntEnum):
+    """Controller state."""
+
+    PSI_EST = 0  # rad, platform yaw (calculated: integrated gyro)
+    VX_EST = 1  # m/s, CG velocity, earth frame
+    VY_EST = 2
+    PX_EST = 3  # m, CG displacement from the origin, earth frame
+    PY_EST = 4
+    I_AX = 5  # m/s^2, PI integrators
+    I_AY = 6
+    I_YAW = 7  # rad/s^2
+    TILT_X = 8  # rad, tilt rendering ax (nose up +)
+    TILT_X_RATE = 9
+    TILT_Y = 10  # rad, tilt rendering ay (left side up +)
+    TILT_Y_RATE = 11
+    AX_DEM_PREV = 12  # previous MCA demand, for the PI error against the latest IMU sample
+    AY_DEM_PREV = 13
+    YAW_DEM_PREV = 14
+    N = 15
+
+
+class D(IntEnum):
+    """Controller diagnostics per step."""
+
+    AX_DEM = 0  # MCA output: translational demand at the CG, platform frame
+    AY_DEM = 1
+    YAW_ACC_DEM = 2
+    AX_CMD = 3  # after the PI (what MC allocates)
+    AY_CMD = 4
+    YAW_ACC_CMD = 5
+    TILT_X = 6  # rad
+    TILT_Y = 7
+    UTIL_MAX = 8  # demanded friction utilisation max_i |F_i|/Fz_i (before the cap)
+    SLIP_DEM = 9  # rad, demanded slip angle per wheel (9..11)
+    FZ_EST = 12  # N, Newton wheel-load estimate per wheel (12..14)
+    F_DEM = 15  # N, |F_i| demanded per wheel after the cap (15..17)
+    N = 18
+
+
+class C(IntEnum):
+    """Flat control-parameter vector."""
+
+    DT = 0
+    G = 1
+    MASS = 2
+    IZZ = 3
+    H_CG = 4
+    WHEEL_X = 5  # 5..7
+    WHEEL_Y = 8  # 8..10
+    R_WHEEL = 11
+    LOAD_INV = 12  # 12..20, 3x3 row-major inverse of the wheel-load equations
+    TC_ON = 21
+    TC_RATE = 22
+    TC_ACC = 23
+    TC_MAX = 24
+    WO_ON = 25
+    WO_KV = 26
+    WO_KD = 27
+    DYNAMIC = 28  # 1: dynamic MC (eq. 8), 0: kinematic MC (eq. 7)
+    C_ALPHA = 29
+    MU_LIM = 30
+    V_STAND = 31
+    F_HOLD = 32
+    ALLOC_IT = 33
+    ROOT_TOL = 34
+    ROOT_MODE = 35
+    ROOT_STEP = 36
+    STATE_SRC = 37  # 0 calculated, 1 ideal
+    CLOSED = 38  # 1: PI feedback on (CLC)
+    KP_AX = 39
+    KP_AY = 40
+    KP_YAW = 41
+    KI_AX = 42
+    KI_AY = 43
+    KI_YAW = 44
+    ILIM_A = 45
+    ILIM_YAW = 46
+    N = 47

@@ -1,0 +1,136 @@
+"""Per-wheel motion control (paper §3.2, eq. 1-8): steer angle and drive torque.
+
+The wheel's velocity vector comes from the CG velocity and yaw rate (Fig. 6). The wheel may
+roll forward or backward: of the two headings along its velocity the one nearer the current
+steer angle is taken, so a reversal of motion never asks for a half turn of the steer unit.
+
+* kinematic MC: steer along the velocity, eq. (7); the lateral force is expected to appear.
+* dynamic MC: the slip angle alpha with ``c_alpha * alpha = |F| sin(rho - theta - alpha)``
+  (eq. 2-5, theta the velocity heading, rho the force direction), steer ``theta + alpha``
+  (eq. 8). The root lies in |alpha| <= |F|/c_alpha; found by safeguarded Newton (default) or
+  the paper's discrete search.
+* longitudinal force: the demanded force projected on the steer direction, eq. (6); drive
+  torque M = F_long * r_wheel, eq. (1).
+* near standstill (|v_i| < v_stand) no lateral force is possible: the steer target blends
+  (smoothstep in |v_i|) from the velocity heading toward the demanded force direction (the
+  wheel then pushes along its own axis); with almost no force demanded as well, the current
+  angle is held. The blend is continuous, so there are no jumps and no chatter, and nothing
+  divides by the speed.
+"""
+
+from __future__ import annotations
+
+import math
+
+from plant._jit import kernel
+
+TWO_PI = 2.0 * math.pi
+ALPHA_MAX_RAD = 0.35
+
+
+@kernel
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+@kernel
+def slip_residual(alpha: float, c_alpha: float, f_mag: float, phi: float, sgn: float) -> float:
+    """eq. (4): lateral tire force c*alpha minus the demanded lateral component (eq. 3)."""
+    return c_alpha * alpha - sgn * f_mag * math.sin(phi - alpha)
+
+
+@kernel
+def solve_slip_angle(
+    c_alpha: float, f_mag: float, phi: float, sgn: float, tol: float, mode: int, step: float
+) -> float:
+    """Slip angle [rad] solving eq. (4)/(5) for a force ``f_mag`` at angle ``phi`` to the
+    velocity heading; ``sgn`` = -1 when the wheel rolls backward."""
+    bound = f_mag / c_alpha
+    if bound > ALPHA_MAX_RAD:
+        bound = ALPHA_MAX_RAD
+    if bound <= 0.0:
+        return 0.0
+    if mode == 1:
+        # paper: discrete steps, no interpolation, the best |residual| wins
+        n = int(2.0 * bound / step) + 1
+        best = 0.0
+        best_r = abs(slip_residual(0.0, c_alpha, f_mag, phi, sgn))
+        for k in range(n + 1):
+            a = -bound + k * step
+            r = abs(slip_residual(a, c_alpha, f_mag, phi, sgn))
+            if r < best_r:
+                best_r = r
+                best = a
+        return best
+    lo = -bound
+    hi = bound
+    r_lo = slip_residual(lo, c_alpha, f_mag, phi, sgn)
+    r_hi = slip_residual(hi, c_alpha, f_mag, phi, sgn)
+    if r_lo > 0.0:
+        return lo  # the demand exceeds the linear range: saturate at the bound
+    if r_hi < 0.0:
+        return hi
+    a = 0.0
+    for _ in range(60):
+        r = slip_residual(a, c_alpha, f_mag, phi, sgn)
+        if r > 0.0:
+            hi = a
+        else:
+            lo = a
+        dr = c_alpha + sgn * f_mag * math.cos(phi - a)
+        a_new = a - r / dr if dr > 0.0 else 0.5 * (lo + hi)
+        if a_new <= lo or a_new >= hi:
+            a_new = 0.5 * (lo + hi)
+        if abs(a_new - a) < tol:
+            return a_new
+        a = a_new
+    return a
+
+
+@kernel
+def wheel_command(
+    vx: float, vy: float, fx: float, fy: float, delta_now: float, dynamic: float,
+    c_alpha: float, v_stand: float, f_hold: float, r_wheel: float, tol: float,
+    root_mode: int, root_step: float,
+) -> tuple[float, float, float]:
+    """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad].
+
+    ``vx, vy`` wheel velocity and ``fx, fy`` demanded wheel force, platform frame.
+    """
+    speed = math.hypot(vx, vy)
+    f_mag = math.hypot(fx, fy)
+    rho = math.atan2(fy, fx)
+    # heading along the velocity, forward or backward, nearer the current steer angle
+    if speed > 1e-9:
+        theta = math.atan2(vy, vx)
+    else:
+        theta = delta_now
+    sgn = 1.0
+    if abs(wrap_pi(theta - delta_now)) > 0.5 * math.pi:
+        theta = theta + math.pi
+        sgn = -1.0
+    alpha = 0.0
+    if dynamic > 0.5 and f_mag > 0.0:
+        phi = wrap_pi(rho - theta)
+        alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step)
+    t = speed / v_stand
+    if t > 1.0:
+        t = 1.0
+    w = t * t * (3.0 - 2.0 * t)
+    # force-direction heading (or its opposite), nearer the current angle
+    rho_h = rho
+    if abs(wrap_pi(rho_h - delta_now)) > 0.5 * math.pi:
+        rho_h = rho_h + math.pi
+    wf = f_mag / f_hold
+    if wf > 1.0:
+        wf = 1.0
+    wf = (1.0 - w) * wf
+    wv = w
+    wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
+    hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
+    hy = wv * math.sin(theta + alpha) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
+    target = math.atan2(hy, hx)
+    delta_dem = delta_now + wrap_pi(target - delta_now)
+    f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
+    return delta_dem, f_long * r_wheel, alpha * w  # eq. (1)

@@ -1,0 +1,210 @@
+"""Control-chain parameters (``wmds_service/data/control_default.toml``) and the four setups."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant.params import (
+    GRAVITY_M_S2,
+    ParameterError,
+    PlantParams,
+    build_sections,
+    read_toml,
+    replace_dotted,
+    section_keys,
+)
+from plant.plant_tire import load_plant_tire
+from wmds_service.control.layout import C
+
+DEFAULT_CONTROL_FILE = Path(__file__).resolve().parents[1] / "data" / "control_default.toml"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Setup:
+    """A control setup of paper §3.4."""
+
+    name: str
+    dynamic_mc: bool
+    closed_loop: bool
+    description: str
+
+
+SETUPS: dict[str, Setup] = {
+    s.name: s
+    for s in (
+        Setup(name="kinOLC", dynamic_mc=False, closed_loop=False,
+              description="kinematic MC (eq. 7), open loop (paper §3.4.1)"),
+        Setup(name="dynOLC", dynamic_mc=True, closed_loop=False,
+              description="dynamic MC with linear cornering stiffness (eq. 8), open loop"),
+        Setup(name="kinCLC", dynamic_mc=False, closed_loop=True,
+              description="kinematic MC + PI disturbance rejection on ax, ay, yaw acc"),
+        Setup(name="dynCLC", dynamic_mc=True, closed_loop=True,
+              description="dynamic MC + PI disturbance rejection (paper's best)"),
+    )
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Tilt:
+    """Tilt coordination (paper §3.1)."""
+
+    enabled: int = 1
+    max_rate_rad_s: float = 0.1
+    max_acc_rad_s2: float = 0.1
+    max_angle_rad: float = 0.2
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Washout:
+    """Washout: a = -(v / tau_v + d / tau_d^2) (paper Fig. 3)."""
+
+    enabled: int = 1
+    tau_v_s: float = 3.0
+    tau_d_s: float = 5.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MotionControl:
+    """Motion control (paper §3.2)."""
+
+    cornering_stiffness_n_rad: float = 67000.0
+    cornering_stiffness_scale: float = 1.0
+    friction_limit: float = 0.9
+    standstill_speed_m_s: float = 0.5
+    hold_force_n: float = 50.0
+    allocation_iterations: int = 30
+    root_tolerance_rad: float = 1e-12
+    root_finder: int = 0
+    discrete_step_rad: float = 0.0005
+    state_source: int = 0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PI:
+    """PI disturbance rejection (paper §3.4.3, Table 4; Kp = 0)."""
+
+    kp_ax: float = 0.0
+    kp_ay: float = 0.0
+    kp_yaw: float = 0.0
+    ki_ax_1_s: float = 8.0
+    ki_ay_1_s: float = 8.0
+    ki_yaw_1_s: float = 8.0
+    integrator_limit_m_s2: float = 4.0
+    integrator_limit_rad_s2: float = 2.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlParams:
+    tilt: Tilt = Tilt()
+    washout: Washout = Washout()
+    mc: MotionControl = MotionControl()
+    pi: PI = PI()
+
+
+CONTROL_SECTIONS: dict[str, type] = {"tilt": Tilt, "washout": Washout, "mc": MotionControl, "pi": PI}
+STATE_SOURCES = ("calculated", "ideal")
+
+
+def control_keys() -> tuple[str, ...]:
+    return section_keys(CONTROL_SECTIONS)
+
+
+def _validate(p: ControlParams) -> None:
+    for key in control_keys():
+        sec, name = key.split(".")
+        v = getattr(getattr(p, sec), name)
+        if v < 0:
+            raise ParameterError(key, f"must be >= 0, got {v}")
+    for key in ("tilt.max_rate_rad_s", "tilt.max_acc_rad_s2", "washout.tau_v_s",
+                "washout.tau_d_s", "mc.cornering_stiffness_n_rad", "mc.friction_limit",
+                "mc.standstill_speed_m_s", "mc.allocation_iterations",
+                "mc.root_tolerance_rad", "mc.discrete_step_rad", "mc.cornering_stiffness_scale"):
+        sec, name = key.split(".")
+        if getattr(getattr(p, sec), name) <= 0:
+            raise ParameterError(key, "must be > 0")
+    for key in ("tilt.enabled", "washout.enabled"):
+        sec, name = key.split(".")
+        if getattr(getattr(p, sec), name) not in (0, 1):
+            raise ParameterError(key, "must be 0 (off) or 1 (on)")
+    if p.mc.root_finder not in (0, 1):
+        raise ParameterError("mc.root_finder", "must be 0 (Newton) or 1 (discrete search)")
+    if p.mc.state_source not in (0, 1):
+        raise ParameterError("mc.state_source", "must be 0 (calculated) or 1 (ideal)")
+    if p.tilt.max_angle_rad >= 0.6:
+        raise ParameterError("tilt.max_angle_rad", "must be < 0.6 rad")
+
+
+def load_control_params(
+    path: Path | str | None = None, overrides: Mapping[str, Any] | None = None
+) -> ControlParams:
+    """Load the control parameter file and apply dotted overrides (``pi.ki_ax_1_s``)."""
+    path = Path(path) if path is not None else DEFAULT_CONTROL_FILE
+    p = ControlParams(**build_sections(read_toml(path), CONTROL_SECTIONS, str(path)))
+    p = replace_dotted(p, CONTROL_SECTIONS, overrides or {})
+    _validate(p)
+    return p
+
+
+def static_loaded_radius_m(plant: PlantParams) -> float:
+    """Lever arm of eq. (1): unloaded radius less the static tire deflection."""
+    tire = load_plant_tire(plant)
+    return tire.unloaded_radius_m - plant.static_wheel_load_n / tire.vertical_stiffness_n_m
+
+
+def build_control_vector(
+    control: ControlParams, plant: PlantParams, setup: Setup
+) -> NDArray[np.float64]:
+    """Flatten the control parameters for ``setup`` into the kernels' vector (indices C)."""
+    c = np.zeros(C.N)
+    c[C.DT] = plant.solver.dt_s
+    c[C.G] = GRAVITY_M_S2
+    c[C.MASS] = plant.mass.total_mass_kg
+    c[C.IZZ] = plant.mass.total_yaw_inertia_kg_m2 + 3 * plant.mass.steer_unit_yaw_inertia_kg_m2
+    c[C.H_CG] = plant.geometry.cg_height_m
+    pos = plant.geometry.wheel_positions_m
+    for i, (wx, wy) in enumerate(pos):
+        c[C.WHEEL_X + i] = wx
+        c[C.WHEEL_Y + i] = wy
+    c[C.R_WHEEL] = static_loaded_radius_m(plant)
+    # wheel loads (Newton, 3-point support at CG height h):
+    # sum Fz = m g; sum Fz x_i = -m h ax; sum Fz y_i = -m h ay
+    a = np.array([[1.0, 1.0, 1.0], [p[0] for p in pos], [p[1] for p in pos]])
+    c[C.LOAD_INV:C.LOAD_INV + 9] = np.linalg.inv(a).ravel()
+    c[C.TC_ON] = control.tilt.enabled
+    c[C.TC_RATE] = control.tilt.max_rate_rad_s
+    c[C.TC_ACC] = control.tilt.max_acc_rad_s2
+    c[C.TC_MAX] = control.tilt.max_angle_rad
+    c[C.WO_ON] = control.washout.enabled
+    c[C.WO_KV] = 1.0 / control.washout.tau_v_s
+    c[C.WO_KD] = 1.0 / control.washout.tau_d_s**2
+    c[C.DYNAMIC] = 1.0 if setup.dynamic_mc else 0.0
+    c[C.C_ALPHA] = control.mc.cornering_stiffness_n_rad * control.mc.cornering_stiffness_scale
+    c[C.MU_LIM] = control.mc.friction_limit
+    c[C.V_STAND] = control.mc.standstill_speed_m_s
+    c[C.F_HOLD] = control.mc.hold_force_n
+    c[C.ALLOC_IT] = control.mc.allocation_iterations
+    c[C.ROOT_TOL] = control.mc.root_tolerance_rad
+    c[C.ROOT_MODE] = control.mc.root_finder
+    c[C.ROOT_STEP] = control.mc.discrete_step_rad
+    c[C.STATE_SRC] = control.mc.state_source
+    c[C.CLOSED] = 1.0 if setup.closed_loop else 0.0
+    pi = control.pi
+    c[C.KP_AX], c[C.KP_AY], c[C.KP_YAW] = pi.kp_ax, pi.kp_ay, pi.kp_yaw
+    c[C.KI_AX], c[C.KI_AY], c[C.KI_YAW] = pi.ki_ax_1_s, pi.ki_ay_1_s, pi.ki_yaw_1_s
+    c[C.ILIM_A] = pi.integrator_limit_m_s2
+    c[C.ILIM_YAW] = pi.integrator_limit_rad_s2
+    return c
+
+
+def get_setup(name: str) -> Setup:
+    from wmds_service.errors import InputError
+
+    if name not in SETUPS:
+        raise InputError("setup", f"unknown setup '{name}'", tuple(SETUPS))
+    return SETUPS[name]

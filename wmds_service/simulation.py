@@ -1,0 +1,155 @@
+"""``simulate(reference, setup, plant_params, control_params)``: one run, one frozen result.
+
+The loop itself is compiled (``wmds_service.control.closed_loop.run_chunk``); this module
+prepares the arrays, runs the loop in chunks (handing each finished chunk to an optional
+callback for live consumers) and packs the recorded signals into a :class:`SimulationResult`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant.layout import NOISE, U, X, Y
+from plant.model import build_plant_vector, initial_state
+from plant.params import GRAVITY_M_S2, PlantParams
+from plant.plant_tire import load_plant_tire
+from wmds_service.control.closed_loop import (
+    initial_controller_state,
+    initial_outputs,
+    run_chunk,
+)
+from wmds_service.control.layout import D, REF
+from wmds_service.control.params import ControlParams, Setup, build_control_vector
+from wmds_service.reference import ReferenceMotion
+
+FloatArray = NDArray[np.float64]
+ChunkCallback = Callable[["SimulationResult", int, int], None]
+DEFAULT_CHUNK_STEPS = 500
+
+
+@dataclass(frozen=True, slots=True)
+class SimulationResult:
+    """One run: the time grid, the recorded arrays (named indices in the layouts), and
+    the inputs that produced it. Arrays are read-only once the run has finished."""
+
+    reference: ReferenceMotion
+    setup: Setup
+    plant_params: PlantParams
+    control_params: ControlParams
+    t_s: FloatArray
+    states: FloatArray  # (n+1, X.N) plant states, k = 0..n
+    outputs: FloatArray  # (n, Y.N) plant outputs of each step
+    inputs: FloatArray  # (n, U.N) hub torque and steer demands
+    diagnostics: FloatArray  # (n, D.N) controller diagnostics
+    params_hash: str
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.outputs.shape[0])
+
+    def perceived(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Simulated ax, ay, yaw acceleration the driver gets: the platform's true
+        acceleration plus the tilt's gravity component (paper eq. 9-11 'sim')."""
+        g = GRAVITY_M_S2
+        ax = self.outputs[:, Y.AX_TRUE] + g * np.sin(self.diagnostics[:, D.TILT_X])
+        ay = self.outputs[:, Y.AY_TRUE] + g * np.sin(self.diagnostics[:, D.TILT_Y])
+        return ax, ay, self.outputs[:, Y.YAW_ACC_TRUE]
+
+
+def params_hash(plant: PlantParams, control: ControlParams, setup: Setup) -> str:
+    """sha256 of the full parameter set and setup (identifies a configuration)."""
+    blob = json.dumps(
+        {"plant": asdict(plant), "control": asdict(control), "setup": asdict(setup)},
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def reference_array(ref: ReferenceMotion) -> FloatArray:
+    """(n, REF.N) array the loop reads."""
+    r = np.empty((ref.n_samples, REF.N))
+    r[:, REF.AX] = ref.ax_m_s2
+    r[:, REF.AY] = ref.ay_m_s2
+    r[:, REF.YAW_RATE] = ref.yaw_rate_rad_s
+    r[:, REF.YAW_ACC] = ref.yaw_acc_rad_s2
+    return r
+
+
+def sensor_noise(plant: PlantParams, n: int) -> FloatArray:
+    """Seeded standard-normal sensor noise samples (zeros when every std is zero)."""
+    s = plant.sensors
+    if max(s.imu_accel_noise_std_m_s2, s.imu_gyro_noise_std_rad_s,
+           s.imu_yaw_acc_noise_std_rad_s2, s.encoder_noise_std_rad_s) == 0.0:
+        return np.zeros((n, NOISE.N))
+    return np.random.default_rng(s.seed).standard_normal((n, NOISE.N))
+
+
+def simulate(
+    reference: ReferenceMotion,
+    setup: Setup,
+    plant_params: PlantParams,
+    control_params: ControlParams,
+    *,
+    start_moving: bool | None = None,
+    on_chunk: ChunkCallback | None = None,
+    chunk_steps: int = DEFAULT_CHUNK_STEPS,
+) -> SimulationResult:
+    """Run ``reference`` through MCA -> MC -> plant with ``setup``.
+
+    Parameters
+    ----------
+    start_moving : bool, optional
+        Start the WMDS with the reference vehicle's initial speed and yaw rate (the WMDS
+        then drives the maneuver at full scale, as in the paper's tests with washout off).
+        Default: True when washout is off, False (start at rest) when it is on.
+    on_chunk : callable, optional
+        ``on_chunk(partial_result, k0, k1)`` after steps k0..k1-1 are done (live streams).
+    """
+    dt = plant_params.solver.dt_s
+    if not math.isclose(reference.dt_s, dt, rel_tol=1e-9):
+        raise ValueError(f"reference dt {reference.dt_s} s differs from solver.dt_s {dt} s")
+    if start_moving is None:
+        start_moving = control_params.washout.enabled == 0
+    n = reference.n_samples - 1
+    pp = build_plant_vector(plant_params)
+    tp = load_plant_tire(plant_params).as_array()
+    cv = build_control_vector(control_params, plant_params, setup)
+    if start_moving:
+        x0 = initial_state(plant_params, speed_m_s=float(reference.speed_m_s[0]),
+                           yaw_rate_rad_s=float(reference.yaw_rate_rad_s[0]))
+    else:
+        x0 = initial_state(plant_params)
+    xs = np.empty((n + 1, X.N))
+    xs[0] = x0
+    css = np.empty((n + 1, initial_controller_state(x0, dt).shape[0]))
+    css[0] = initial_controller_state(x0, dt)
+    ys = np.zeros((n, Y.N))
+    us = np.zeros((n, U.N))
+    ds = np.zeros((n, D.N))
+    refs = reference_array(reference)
+    noise = sensor_noise(plant_params, n)
+    y_prev = initial_outputs(x0)
+    result = SimulationResult(
+        reference=reference, setup=setup, plant_params=plant_params,
+        control_params=control_params, t_s=np.asarray(reference.t_s[:n]), states=xs,
+        outputs=ys, inputs=us, diagnostics=ds,
+        params_hash=params_hash(plant_params, control_params, setup),
+    )
+    k = 0
+    step = max(1, chunk_steps) if on_chunk is not None else n
+    while k < n:
+        k1 = min(n, k + step)
+        run_chunk(k, k1, refs, noise, pp, tp, cv, xs, ys, css, us, ds, y_prev)
+        if on_chunk is not None:
+            on_chunk(result, k, k1)
+        k = k1
+    for arr in (xs, ys, us, ds):
+        arr.setflags(write=False)
+    return result
