@@ -11,7 +11,9 @@ from collections.abc import Mapping, Sequence
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
+from starlette.exceptions import HTTPException
+from starlette.routing import Match
 
 from api.schemas import ErrorDetail, ErrorResponse, ValidationErrorResponse
 from wmds_service.errors import InputError
@@ -103,8 +105,37 @@ async def _queue_full(request: Request, exc: Exception) -> JSONResponse:
     return _respond(429, ErrorResponse(detail=str(exc)), **{"Retry-After": "10"})
 
 
+def allowed_methods(request: Request) -> list[str]:
+    """Methods of every route whose path matches the request (for ``Allow``).
+
+    Starlette fills ``Allow`` from the first route with a matching path only, which is wrong
+    when GET and DELETE of one path are separate routes.
+    """
+    methods: set[str] = set()
+    for route in request.app.router.routes:
+        route_methods = getattr(route, "methods", None)
+        if route_methods and route.matches(request.scope)[0] in (Match.FULL, Match.PARTIAL):
+            methods |= set(route_methods)
+    return sorted(methods)
+
+
+async def _http_error(request: Request, exc: Exception) -> Response:
+    assert isinstance(exc, HTTPException)
+    if exc.status_code == 400:
+        # FastAPI's answer to a body it cannot decode (not UTF-8): bad input is a 422 here
+        detail = ErrorDetail(
+            loc=["body"], field="body", msg="body is not valid JSON", type="json_invalid"
+        )
+        return _respond(422, ValidationErrorResponse(detail=[detail]))
+    headers = dict(exc.headers or {})
+    if exc.status_code == 405:
+        headers["Allow"] = ", ".join(allowed_methods(request))
+    return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=headers)
+
+
 def install_error_handlers(app: FastAPI) -> None:
     """Register the handlers above on ``app``."""
+    app.add_exception_handler(HTTPException, _http_error)
     app.add_exception_handler(RequestValidationError, _request_validation)
     app.add_exception_handler(InputError, _input_error)
     app.add_exception_handler(JobNotFound, _not_found)

@@ -42,6 +42,7 @@ class JobRequest(_Strict):
         default_factory=dict,
         max_length=MAX_PARAMS,
         description="Parameter overrides by dotted key (tire.cornering_stiffness_scale).",
+        json_schema_extra={"additionalProperties": False},
     )
 
     def to_spec(self) -> JobSpec:

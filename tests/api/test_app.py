@@ -6,6 +6,8 @@ import hashlib
 import json
 import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -18,7 +20,8 @@ from api import Settings, create_app
 from api.server import UnsafeBindError, build_settings, check_bind
 from api.settings import is_loopback
 from wmds_service import runner
-from wmds_service.jobs import DataDirLocked
+from wmds_service.jobs import DataDirLocked, JobSpec, JobStatus
+from wmds_service.jobs.store import JobStore
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -427,11 +430,20 @@ def test_paging(blocked: TestClient) -> None:
 # -- running jobs: cancel, crash, time limit --------------------------------------------------
 
 
-def test_cancel_running_job_kills_its_worker(make_client, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
-    client = make_client(max_workers=1)
+def test_cancel_running_job_frees_the_slot_for_the_next(make_client, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    """Cancel kills the running job's worker; the queued job then runs to the end although
+    one of its subscribers never reads: that subscriber keeps the newest frames and counts
+    the dropped ones."""
+    client = make_client(max_workers=1, stream_queue_size=8)
+    service = client.app.state.job_service
     job = client.post("/v1/jobs", json=h.LONG_JOB).json()
     h.wait_status(client, job["id"], ("running",), timeout_s=30)
     h.wait_until(lambda: h.worker_pids(job["id"]), 30, "the worker process")
+    nxt = client.post("/v1/jobs", json=h.SHORT_JOB).json()
+    # a subscriber that never reads, attached on the event loop while the job is queued
+    lazy, live = client.portal.call(service.stream, nxt["id"], 0.0)
+    assert live and client.get(f"/v1/jobs/{nxt['id']}").json()["status"] == "queued"
+
     with client.websocket_connect(f"/v1/jobs/{job['id']}/stream?rate_hz=0") as ws:
         response = client.delete(f"/v1/jobs/{job['id']}")
         _, end = read_ws(ws)
@@ -441,6 +453,20 @@ def test_cancel_running_job_kills_its_worker(make_client, h: SimpleNamespace) ->
     h.assert_no_workers(job["id"])
     final = client.get(f"/v1/jobs/{job['id']}").json()
     assert final["status"] == "cancelled" and final["error"] is None
+
+    assert h.wait_status(client, nxt["id"], timeout_s=90)["status"] == "succeeded"
+    with client.websocket_connect(f"/v1/jobs/{nxt['id']}/stream?rate_hz=0") as ws:
+        recorded, _ = read_ws(ws)
+
+    async def drain() -> list[dict]:
+        return [message async for message in lazy]
+
+    got = client.portal.call(drain)
+    frames, lazy_end = got[:-1], got[-1]
+    assert len(recorded) > 8
+    assert [f["seq"] for f in frames] == [f["seq"] for f in recorded[-8:]]
+    assert lazy_end["status"] == "succeeded"
+    assert lazy_end["frames"] == 8 and lazy_end["dropped"] == len(recorded) - 8
     assert client.get("/healthz").json()["running"] == 0
 
 
@@ -557,3 +583,33 @@ def test_second_server_on_same_data_dir_is_refused(make_client, tmp_path: Path) 
     other = TestClient(create_app(Settings(data_dir=data_dir, api_key=None)))
     with pytest.raises(DataDirLocked):
         other.__enter__()
+
+
+def test_start_fails_jobs_left_running_and_kills_their_workers(tmp_path: Path) -> None:
+    data_dir = tmp_path / "data"
+    store = JobStore(data_dir / "jobs.sqlite3")
+    spec = JobSpec(scenario="horizontal8", setup="dynCLC", duration_s=2.0)
+    leftover, _ = store.create(spec)
+    reused, _ = store.create(spec)
+    for job in (leftover, reused):
+        store.transition(job.id, JobStatus.QUEUED, JobStatus.RUNNING)
+    sleep = [sys.executable, "-c", "import time; time.sleep(120)"]
+    # looks like the worker of `leftover` (module name and job id on its command line)
+    orphan = subprocess.Popen([*sleep, "wmds_service.jobs.worker", leftover.id])
+    # an unrelated process that got the pid recorded for `reused`: must be left alone
+    bystander = subprocess.Popen(sleep)
+    try:
+        store.set_pid(leftover.id, orphan.pid)
+        store.set_pid(reused.id, bystander.pid)
+        store.close()
+        with TestClient(create_app(Settings(data_dir=data_dir, api_key=None, max_workers=1))) as c:
+            assert orphan.wait(10) == -signal.SIGKILL
+            assert bystander.poll() is None
+            for job in (leftover, reused):
+                body = c.get(f"/v1/jobs/{job.id}").json()
+                assert body["status"] == "failed"
+                assert body["error"] == "server restarted during run"
+    finally:
+        for proc in (orphan, bystander):
+            proc.kill()
+            proc.wait(10)
