@@ -13,3 +13,200 @@ sample_every=20, seed=0) -> dict``
     Bad names/values raise :class:`wmds_service.errors.InputError` (a ValueError) whose
     ``field`` names the offending field and ``choices`` lists valid names where that applies.
 """
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from plant.params import ParameterError, PlantParams, apply_overrides, load_plant_params
+from plant.params import parameter_keys as plant_keys
+from wmds_service.control.layout import D
+from wmds_service.control.params import (
+    CONTROL_SECTIONS,
+    SETUPS,
+    ControlParams,
+    control_keys,
+    get_setup,
+    load_control_params,
+)
+from wmds_service.errors import InputError
+from wmds_service.metrics import compute_metrics
+from wmds_service.outputs import write_mcap, write_metrics, write_plots
+from wmds_service.reference import ReferenceMotion
+from wmds_service.scenarios import ScenarioInfo, build_reference, get_scenario
+from wmds_service.scenarios import list_scenarios as _list_scenarios
+from wmds_service.simulation import SimulationResult, simulate
+
+FrameCallback = Callable[[dict[str, float]], None]
+MAX_DURATION_S = 3600.0
+# run-level keys that are neither plant nor control parameters
+RUN_KEYS = ("workspace.limit_m",)
+
+
+def list_scenarios() -> list[ScenarioInfo]:
+    return _list_scenarios()
+
+
+def list_setups() -> list[str]:
+    return list(SETUPS)
+
+
+def parameter_keys() -> tuple[str, ...]:
+    """Every dotted key a job may override."""
+    return (*plant_keys(), *control_keys(), *RUN_KEYS)
+
+
+def _split_params(params: Mapping[str, Any]) -> tuple[dict, dict, dict]:
+    plant: dict[str, Any] = {}
+    control: dict[str, Any] = {}
+    run: dict[str, Any] = {}
+    valid = parameter_keys()
+    for key, value in params.items():
+        if key not in valid:
+            raise InputError(f"params.{key}", "unknown parameter", valid)
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise InputError(f"params.{key}", f"expected a number, got {value!r}")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"params.{key}", f"must be finite, got {value!r}")
+        if key in RUN_KEYS:
+            run[key] = value
+        elif key.split(".")[0] in CONTROL_SECTIONS:
+            control[key] = value
+        else:
+            plant[key] = value
+    # paper §4.3: the tire sweep changes the plant tire and the MC's c_alpha together
+    if "tire.cornering_stiffness_scale" in plant and "mc.cornering_stiffness_scale" not in control:
+        control["mc.cornering_stiffness_scale"] = plant["tire.cornering_stiffness_scale"]
+    return plant, control, run
+
+
+@dataclass(frozen=True, slots=True)
+class JobConfig:
+    """A validated job: everything ``simulate`` needs."""
+
+    scenario: ScenarioInfo
+    setup_name: str
+    plant: PlantParams
+    control: ControlParams
+    duration_s: float | None
+    overrides: dict[str, Any]
+    workspace_limit_m: float | None
+
+
+def prepare_job(
+    scenario: str, setup: str, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> JobConfig:
+    """Validate a job and resolve its parameters; bad input raises :class:`InputError`."""
+    info = get_scenario(scenario)
+    get_setup(setup)
+    if duration_s is not None:
+        if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or not (
+                math.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S):
+            raise InputError("duration_s", f"must be a number in (0, {MAX_DURATION_S}] s, "
+                             f"got {duration_s!r}")
+    params = dict(params or {})
+    plant_o, control_o, run_o = _split_params(params)
+    # paper maneuvers: tilt coordination and washout off (paper §4); traffic: on
+    cue = 1 if info.cueing_on_by_default else 0
+    control_o = {"tilt.enabled": cue, "washout.enabled": cue, **control_o}
+    try:
+        plant = apply_overrides(load_plant_params(), plant_o)
+        control = load_control_params(overrides=control_o)
+    except ParameterError as exc:
+        raise InputError(f"params.{exc.key}", str(exc), exc.choices) from exc
+    limit = run_o.get("workspace.limit_m")
+    if limit is not None and not (isinstance(limit, int | float) and limit > 0):
+        raise InputError("params.workspace.limit_m", f"must be > 0, got {limit!r}")
+    return JobConfig(scenario=info, setup_name=setup, plant=plant, control=control,
+                     duration_s=duration_s, overrides=params,
+                     workspace_limit_m=float(limit) if limit is not None else None)
+
+
+def validate_job(
+    scenario: str, setup: str, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> None:
+    """Raise :class:`InputError` if the job is invalid (names, keys, values)."""
+    prepare_job(scenario, setup, duration_s, params)
+
+
+def job_reference(job: JobConfig, seed: int = 0) -> ReferenceMotion:
+    ref = build_reference(job.scenario.name, job.plant.solver.dt_s, seed=seed)
+    if job.duration_s is not None and job.duration_s < ref.duration_s:
+        ref = ref.truncated(job.duration_s)
+    return ref
+
+
+def run_job(
+    job: JobConfig, *, reference: ReferenceMotion | None = None,
+    on_sample: FrameCallback | None = None, sample_every: int = 20, seed: int = 0,
+) -> tuple[SimulationResult, dict[str, Any]]:
+    """Run a prepared job; returns the result and its metrics."""
+    ref = reference if reference is not None else job_reference(job, seed)
+    setup = get_setup(job.setup_name)
+    on_chunk = None
+    if on_sample is not None:
+        on_chunk = _frame_emitter(on_sample, max(1, int(sample_every)))
+    result = simulate(ref, setup, job.plant, job.control, on_chunk=on_chunk)
+    metrics = compute_metrics(result, overrides=job.overrides, limit_m=job.workspace_limit_m)
+    return result, metrics
+
+
+def _frame_emitter(on_sample: FrameCallback, every: int):
+    import numpy as np
+
+    from plant.layout import X, Y
+
+    g = 9.80665
+    seq = [0]
+
+    def emit(res: SimulationResult, k0: int, k1: int) -> None:
+        start = ((k0 + every - 1) // every) * every
+        ref = res.reference
+        for k in range(start, k1, every):
+            tx = res.diagnostics[k, D.TILT_X]
+            ty = res.diagnostics[k, D.TILT_Y]
+            x = res.states[k + 1]
+            frame = {
+                "seq": seq[0], "t": float(res.t_s[k]),
+                "ax_ref": float(ref.ax_m_s2[k]), "ay_ref": float(ref.ay_m_s2[k]),
+                "yaw_acc_ref": float(ref.yaw_acc_rad_s2[k]),
+                "ax": float(res.outputs[k, Y.AX_TRUE] + g * np.sin(tx)),
+                "ay": float(res.outputs[k, Y.AY_TRUE] + g * np.sin(ty)),
+                "yaw_acc": float(res.outputs[k, Y.YAW_ACC_TRUE]),
+                "x": float(x[X.POS_X]), "y": float(x[X.POS_Y]), "psi": float(x[X.PSI]),
+                "roll_tilt": float(ty), "pitch_tilt": float(-tx),
+            }
+            seq[0] += 1
+            on_sample(frame)
+
+    return emit
+
+
+def write_artifacts(
+    result: SimulationResult, metrics: dict[str, Any], out_dir: Path, *, mcap: bool = True,
+    plots: bool = True,
+) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if mcap:
+        write_mcap(result, out_dir)
+    if plots:
+        write_plots(result, out_dir)
+    write_metrics(metrics, out_dir)  # last: its presence marks a complete run folder
+
+
+def run_to_directory(
+    scenario: str, setup: str, out_dir: Path | str, *, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None, on_sample: FrameCallback | None = None,
+    sample_every: int = 20, seed: int = 0,
+) -> dict[str, Any]:
+    """Validate, run, and write metrics.json, run.mcap and plots into ``out_dir``."""
+    job = prepare_job(scenario, setup, duration_s, params)
+    result, metrics = run_job(job, on_sample=on_sample, sample_every=sample_every, seed=seed)
+    write_artifacts(result, metrics, Path(out_dir))
+    return metrics

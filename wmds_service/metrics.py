@@ -1,0 +1,141 @@
+"""Metrics of a run (schema in the README): acceleration error per axis (paper eq. 9-11),
+reference quality, workspace use and actuator demand. Computed vectorised after the run."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+from plant.layout import X, Y
+from wmds_service.control.layout import D
+from wmds_service.reference import ReferenceMotion
+from wmds_service.simulation import SimulationResult
+
+FloatArray = NDArray[np.float64]
+MAX_LAG_S = 0.5  # search window of the cross-correlation latency
+
+
+def latency_ms(ref: FloatArray, sim: FloatArray, dt_s: float) -> float:
+    """Lag [ms] of ``sim`` behind ``ref`` maximising their cross-correlation (positive: sim
+    lags), searched within +-0.5 s; 0 when either signal is constant."""
+    a = ref - ref.mean()
+    b = sim - sim.mean()
+    if np.allclose(a, 0.0) or np.allclose(b, 0.0):
+        return 0.0
+    n = a.shape[0]
+    nfft = 1 << int(math.ceil(math.log2(2 * n)))
+    xc = np.fft.irfft(np.fft.rfft(b, nfft) * np.conj(np.fft.rfft(a, nfft)), nfft)
+    max_lag = min(n - 1, int(MAX_LAG_S / dt_s))
+    lags = np.concatenate((np.arange(0, max_lag + 1), np.arange(-max_lag, 0)))
+    vals = np.concatenate((xc[: max_lag + 1], xc[nfft - max_lag:]))
+    return float(lags[int(np.argmax(vals))] * dt_s * 1000.0)
+
+
+def error_stats(ref: FloatArray, sim: FloatArray, t: FloatArray, unit: str) -> dict[str, Any]:
+    """Statistics of e = ref - sim. ``drift_per_min``: slope of the least-squares line
+    through e(t), in unit per minute (a persistent trend, not noise)."""
+    e = ref - sim
+    ae = np.abs(e)
+    dt = float(t[1] - t[0])
+    slope = float(np.polyfit(t, e, 1)[0]) if t.shape[0] > 2 else 0.0
+    return {
+        "unit": unit,
+        "mean": float(e.mean()),
+        "rms": float(np.sqrt(np.mean(e * e))),
+        "p50_abs": float(np.percentile(ae, 50)),
+        "p95_abs": float(np.percentile(ae, 95)),
+        "p99_abs": float(np.percentile(ae, 99)),
+        "max_abs": float(ae.max()),
+        "drift_per_min": slope * 60.0,
+        "latency_ms": latency_ms(ref, sim, dt),
+    }
+
+
+def reference_quality(ref: ReferenceMotion) -> dict[str, float]:
+    """Peak accelerations and the 99th percentile of the 2-D jerk |d(ax, ay)/dt|."""
+    jx = np.gradient(ref.ax_m_s2, ref.dt_s)
+    jy = np.gradient(ref.ay_m_s2, ref.dt_s)
+    return {
+        "ax_max_abs": float(np.abs(ref.ax_m_s2).max()),
+        "ay_max_abs": float(np.abs(ref.ay_m_s2).max()),
+        "yaw_acc_max_abs": float(np.abs(ref.yaw_acc_rad_s2).max()),
+        "jerk_p99_abs": float(np.percentile(np.hypot(jx, jy), 99)),
+    }
+
+
+def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[str, Any]:
+    """Hall floor the run needs: extent, distance from the start, hull area, path, tilt."""
+    px = result.states[:, X.POS_X] - result.states[0, X.POS_X]
+    py = result.states[:, X.POS_Y] - result.states[0, X.POS_Y]
+    dist = np.hypot(px, py)
+    pts = np.column_stack((px, py))[:: max(1, result.n_steps // 4000)]
+    try:
+        area = float(ConvexHull(pts).volume) if dist.max() > 1e-6 else 0.0
+    except QhullError:
+        area = 0.0  # collinear path
+    tilt = np.hypot(result.diagnostics[:, D.TILT_X], result.diagnostics[:, D.TILT_Y])
+    out: dict[str, Any] = {
+        "max_distance_m": float(dist.max()),
+        "bbox_m": [float(px.max() - px.min()), float(py.max() - py.min())],
+        "hull_area_m2": area,
+        "path_length_m": float(np.sum(np.hypot(np.diff(px), np.diff(py)))),
+        "max_tilt_rad": float(tilt.max()),
+    }
+    if limit_m is not None:
+        out["limit_m"] = limit_m
+        out["exceeds_limit"] = bool(dist.max() > limit_m)
+    return out
+
+
+def actuators(result: SimulationResult) -> dict[str, float]:
+    """Friction utilisation |F|/Fz of the tires, torque, steer rate, electrical power/energy."""
+    y = result.outputs
+    fz = y[:, Y.FZ:Y.FZ + 3]
+    f = np.hypot(y[:, Y.FX:Y.FX + 3], y[:, Y.FY:Y.FY + 3])
+    util = np.where(fz > 1.0, f / np.maximum(fz, 1.0), 0.0).max(axis=1)
+    power = y[:, Y.DRIVE_POWER:Y.DRIVE_POWER + 3].sum(axis=1) + y[
+        :, Y.STEER_POWER:Y.STEER_POWER + 3].sum(axis=1)
+    dt = result.plant_params.solver.dt_s
+    steer_rate = result.states[1:, X.DELTA_RATE:X.DELTA_RATE + 3]
+    return {
+        "friction_utilization_max": float(util.max()),
+        "friction_utilization_p95": float(np.percentile(util, 95)),
+        "drive_torque_peak_nm": float(np.abs(y[:, Y.HUB_TORQUE:Y.HUB_TORQUE + 3]).max()),
+        "steer_rate_peak_rad_s": float(np.abs(steer_rate).max()),
+        "power_peak_w": float(power.max()),
+        "energy_j": float(np.sum(np.maximum(power, 0.0)) * dt),
+        "energy_net_j": float(np.sum(power) * dt),
+    }
+
+
+def compute_metrics(
+    result: SimulationResult, *, overrides: dict[str, Any], limit_m: float | None = None
+) -> dict[str, Any]:
+    """The metrics.json document of a run."""
+    ref = result.reference
+    n = result.n_steps
+    t = result.t_s
+    ax, ay, yz = result.perceived()
+    finite = bool(np.isfinite(result.states).all() and np.isfinite(result.outputs).all())
+    return {
+        "scenario": ref.name,
+        "source": ref.source,
+        "setup": result.setup.name,
+        "duration_s": float(n * result.plant_params.solver.dt_s),
+        "dt_s": result.plant_params.solver.dt_s,
+        "overrides": dict(overrides),
+        "params_hash": result.params_hash,
+        "finite": finite,
+        "errors": {
+            "ax": error_stats(ref.ax_m_s2[:n], ax, t, "m/s^2"),
+            "ay": error_stats(ref.ay_m_s2[:n], ay, t, "m/s^2"),
+            "yaw_acc": error_stats(ref.yaw_acc_rad_s2[:n], yz, t, "rad/s^2"),
+        },
+        "reference": reference_quality(ref),
+        "workspace": workspace(result, limit_m),
+        "actuators": actuators(result),
+    }

@@ -1,0 +1,183 @@
+"""Artifacts of a run: ``metrics.json``, ``run.mcap`` (Foxglove-ready), PNG plots.
+
+Files are written under a temporary name and renamed, so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from plant.layout import X, Y
+from wmds_service.control.layout import D
+from wmds_service.simulation import SimulationResult
+
+# channel topic -> {field: (unit, column extractor name)}
+SCHEMA_VERSION = 1
+
+
+@contextmanager
+def atomic_write(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Write ``path`` via a temporary sibling and an atomic rename."""
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, mode) as fh:
+        yield fh
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def write_metrics(metrics: dict[str, Any], out_dir: Path) -> Path:
+    path = out_dir / "metrics.json"
+    with atomic_write(path) as fh:
+        json.dump(metrics, fh, indent=2, allow_nan=False)
+        fh.write("\n")
+    return path
+
+
+def channel_columns(result: SimulationResult) -> dict[str, dict[str, np.ndarray]]:
+    """Every recorded signal at full rate, grouped into MCAP channels (SI units; the unit of
+    each field is in its JSON schema description)."""
+    n = result.n_steps
+    ref = result.reference
+    xs = result.states[1:]  # state at the end of each step
+    y = result.outputs
+    d = result.diagnostics
+    ax, ay, yz = result.perceived()
+    wheels: dict[str, np.ndarray] = {}
+    for i in range(3):
+        wheels.update({
+            f"fz_{i}": y[:, Y.FZ + i], f"fx_{i}": y[:, Y.FX + i], f"fy_{i}": y[:, Y.FY + i],
+            f"mz_{i}": y[:, Y.MZ + i], f"kappa_{i}": y[:, Y.KAPPA + i],
+            f"alpha_{i}": y[:, Y.ALPHA + i], f"hub_torque_{i}": y[:, Y.HUB_TORQUE + i],
+            f"hub_torque_dem_{i}": result.inputs[:, i],
+            f"steer_angle_{i}": xs[:, X.DELTA + i], f"steer_dem_{i}": result.inputs[:, 3 + i],
+            f"steer_torque_{i}": y[:, Y.STEER_TORQUE + i], f"omega_{i}": xs[:, X.OMEGA + i],
+        })
+    return {
+        "/reference": {
+            "ax": ref.ax_m_s2[:n], "ay": ref.ay_m_s2[:n], "yaw_acc": ref.yaw_acc_rad_s2[:n],
+            "yaw_rate": ref.yaw_rate_rad_s[:n], "speed": ref.speed_m_s[:n],
+            "x": ref.x_m[:n], "y": ref.y_m[:n], "yaw": ref.yaw_rad[:n],
+        },
+        "/wmds/accel": {
+            "ax": ax, "ay": ay, "yaw_acc": yz,
+            "ax_platform": y[:, Y.AX_TRUE], "ay_platform": y[:, Y.AY_TRUE],
+        },
+        "/wmds/state": {
+            "x": xs[:, X.POS_X], "y": xs[:, X.POS_Y], "psi": xs[:, X.PSI],
+            "vx": xs[:, X.VEL_X], "vy": xs[:, X.VEL_Y], "yaw_rate": xs[:, X.YAW_RATE],
+            "heave": xs[:, X.HEAVE], "roll": xs[:, X.ROLL], "pitch": xs[:, X.PITCH],
+        },
+        "/wmds/imu": {
+            "ax": y[:, Y.IMU_AX], "ay": y[:, Y.IMU_AY], "yaw_rate": y[:, Y.IMU_YAW_RATE],
+            "yaw_acc": y[:, Y.IMU_YAW_ACC],
+        },
+        "/wmds/wheels": wheels,
+        "/control": {
+            "ax_dem": d[:, D.AX_DEM], "ay_dem": d[:, D.AY_DEM],
+            "yaw_acc_dem": d[:, D.YAW_ACC_DEM], "ax_cmd": d[:, D.AX_CMD],
+            "ay_cmd": d[:, D.AY_CMD], "yaw_acc_cmd": d[:, D.YAW_ACC_CMD],
+            "tilt_pitch": -d[:, D.TILT_X], "tilt_roll": d[:, D.TILT_Y],
+            "utilization_dem": d[:, D.UTIL_MAX],
+        },
+    }
+
+
+def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
+    """All signals at full rate, one JSON-schema channel per group (opens in Foxglove)."""
+    from mcap.writer import Writer
+
+    path = out_dir / "run.mcap"
+    cols = channel_columns(result)
+    t_ns = np.round(result.t_s * 1e9).astype(np.int64)
+    with atomic_write(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="", library="wmds")
+        ids = {}
+        for topic, fields in cols.items():
+            schema = {
+                "type": "object",
+                "properties": {"t": {"type": "number", "description": "s"}}
+                | {k: {"type": "number"} for k in fields},
+            }
+            sid = w.register_schema(name=topic.strip("/").replace("/", "."),
+                                    encoding="jsonschema", data=json.dumps(schema).encode())
+            ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        # one JSON document per sample and channel; columns -> rows via tolist (fast)
+        rows = {topic: (list(f), np.column_stack(list(f.values())).tolist())
+                for topic, f in cols.items()}
+        ts = result.t_s.tolist()
+        for k in range(result.n_steps):
+            tk = int(t_ns[k])
+            for topic, (names, data) in rows.items():
+                msg = dict(zip(names, data[k], strict=True))
+                msg["t"] = ts[k]
+                w.add_message(ids[topic], log_time=tk, publish_time=tk, sequence=k,
+                              data=json.dumps(msg).encode())
+        w.finish()
+    return path
+
+
+def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
+    """Error CDFs per axis (paper Fig. 11/12), reference vs simulated (Fig. 9/10), path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ref = result.reference
+    n = result.n_steps
+    t = result.t_s
+    sim = result.perceived()
+    refs = (ref.ax_m_s2[:n], ref.ay_m_s2[:n], ref.yaw_acc_rad_s2[:n])
+    labels = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
+    paths = []
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for a, r, s, (name, unit) in zip(axes, refs, sim, labels, strict=True):
+        e = np.sort(np.abs(r - s))
+        a.plot(e, np.linspace(0, 100, e.shape[0]))
+        a.set_xlabel(f"|Δ{name}| [{unit}]")
+        a.set_ylabel("CDF [%]")
+        a.grid(True)
+    fig.suptitle(f"{ref.name} / {result.setup.name}: error CDF (eq. 9-11)")
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir / "error_cdf.png"))
+    plt.close(fig)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for a, r, s, (name, unit) in zip(axes, refs, sim, labels, strict=True):
+        a.plot(t, r, label="reference")
+        a.plot(t, s, label="simulated", alpha=0.8)
+        a.set_ylabel(f"{name} [{unit}]")
+        a.grid(True)
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{ref.name} / {result.setup.name}")
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir / "timeseries.png"))
+    plt.close(fig)
+    fig, a = plt.subplots(figsize=(5.5, 5.5))
+    a.plot(result.states[:, X.POS_X], result.states[:, X.POS_Y], label="WMDS CG")
+    a.plot(result.states[0, X.POS_X], result.states[0, X.POS_Y], "ko", label="start")
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_xlabel("x [m]")
+    a.set_ylabel("y [m]")
+    a.grid(True)
+    a.legend()
+    a.set_title(f"hall floor: {ref.name} / {result.setup.name}")
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir / "workspace.png"))
+    plt.close(fig)
+    return paths
+
+
+def _save(fig: Any, path: Path) -> Path:
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=90)
+    return path
