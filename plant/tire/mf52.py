@@ -222,10 +222,13 @@ def _magic(b: float, c: float, e: float, x: float) -> float:
 def _cornering_stiffness(p: npt.NDArray[np.float64], fz: float, gamma_y: float) -> float:
     # Kya = PKY1 Fz0' sin(2 atan(Fz / (PKY2 Fz0'))) (1 - PKY3 |gamma_y|) LKY   (4.E25, MF 5.2)
     fz0p = p[LFZO] * p[FNOMIN]
+    load_at_peak = p[PKY2] * fz0p
+    if load_at_peak == 0.0:
+        return 0.0  # PKY2 = 0 (missing): the limit sin(2 atan(inf)) = 0, in both paths
     return (
         p[PKY1]
         * fz0p
-        * math.sin(2.0 * math.atan(fz / (p[PKY2] * fz0p)))
+        * math.sin(2.0 * math.atan(fz / load_at_peak))
         * (1.0 - p[PKY3] * abs(gamma_y))
         * p[LKY]
     )
@@ -407,10 +410,10 @@ def mf52_forces(
     s = (
         r0 * (p[SSZ1] + p[SSZ2] * (fy / fz0) + (p[SSZ3] + p[SSZ4] * dfz) * gamma_z) * p[LS]
     )  # (4.E76)
-    # MF 5.2: Fy' = Fy - SVyk, the lateral force without the kappa-induced side force. As in
-    # MFeval 4.0 (which takes this SVyk from its zero-camber evaluation of Fy0), the SVyk removed
-    # here uses the friction coefficient without its camber factor (1 - PDY3 gamma_y^2), while
-    # gamma stays in the RVY3 term. Needed to match MFeval at nonzero camber and kappa.
+    # MF 5.2: Fy' = Fy - SVyk, the lateral force without the kappa-induced side force. MFeval
+    # 4.0 removes an SVyk whose friction coefficient lacks the camber factor (1 - PDY3 gamma_y^2)
+    # (its mu_y of a zero-camber Fy0 evaluation, presumably) while gamma stays in the RVY3 term;
+    # found from the reference values, which it matches only this way at camber and kappa != 0.
     s_vyk_prime = s_vyk * (p[PDY1] + p[PDY2] * dfz) * p[LMUY] / mu_y if mu_y != 0.0 else 0.0
     mz = -trail * (fy - s_vyk_prime) + m_zr + s * fx  # (4.E71), (4.E72)
     return fx, fy, mz
@@ -468,9 +471,12 @@ def relaxation_lengths(p: npt.NDArray[np.float64], fz: float) -> tuple[float, fl
     dfz = (fz - fz0p) / fz0p
     r0 = p[UNLOADED_RADIUS]
     sigma_kappa = fz * (p[PTX1] + p[PTX2] * dfz) * math.exp(-p[PTX3] * dfz) * (r0 / fz0) * p[LSGKP]
-    sigma_alpha = (
-        p[PTY1] * math.sin(2.0 * math.atan(fz / (p[PTY2] * fz0p))) * r0 * p[LFZO] * p[LSGAL]
-    )
+    if p[PTY2] == 0.0:
+        sigma_alpha = 0.0  # PTY2 = 0 (missing): the limit sin(2 atan(inf)) = 0
+    else:
+        sigma_alpha = (
+            p[PTY1] * math.sin(2.0 * math.atan(fz / (p[PTY2] * fz0p))) * r0 * p[LFZO] * p[LSGAL]
+        )
     return sigma_kappa, sigma_alpha
 
 

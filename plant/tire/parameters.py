@@ -225,7 +225,8 @@ class TireParameters:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or math.isnan(value):
                 raise ValueError(f"{name} must be a number, got {value!r}")
-        for name in ("FNOMIN", "UNLOADED_RADIUS", "LFZO"):
+        # the kernels divide by these
+        for name in ("FNOMIN", "UNLOADED_RADIUS", "LFZO", "LMUY", "LONGVL"):
             value = getattr(self, name)
             if not (0.0 < value < math.inf):
                 raise ValueError(f"{name} must be positive and finite, got {value!r}")

@@ -350,3 +350,13 @@ def test_parameters_are_immutable_and_validated(wmds: TireParameters) -> None:
     with pytest.raises(ValueError, match="FITTYP"):
         dataclasses.replace(wmds, FITTYP=61)
     assert hash(wmds) == hash(read_tir(WMDS_TIRE_FILE))
+
+
+def test_missing_peak_load_coefficients_give_finite_limits(wmds: TireParameters) -> None:
+    # PKY2 or PTY2 absent from a file (default 0): the limits sin(2 atan(inf)) = 0 instead of a
+    # division by zero (which plain Python would raise and numba would turn into inf)
+    tire = dataclasses.replace(wmds, PKY2=0.0, PTY2=0.0)
+    assert float(cornering_stiffness(tire, 4000.0)) == 0.0
+    assert relaxation_lengths(tire.as_array(), 4000.0)[1] == 0.0
+    outputs = steady_state_forces(tire, 4000.0, 0.05, np.linspace(-0.2, 0.2, 9), 0.0, 10.0)
+    assert all(np.all(np.isfinite(out)) for out in outputs)
