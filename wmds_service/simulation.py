@@ -79,6 +79,7 @@ def reference_array(ref: ReferenceMotion) -> FloatArray:
     r[:, REF.AY] = ref.ay_m_s2
     r[:, REF.YAW_RATE] = ref.yaw_rate_rad_s
     r[:, REF.YAW_ACC] = ref.yaw_acc_rad_s2
+    r[:, REF.YAW] = ref.yaw_rad - ref.yaw_rad[0]
     return r
 
 

@@ -28,6 +28,7 @@ from wmds_service.control.layout import CS, D, REF, C
 from wmds_service.control.motion_control import wheel_command
 
 FloatArray = NDArray[np.float64]
+STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 
 
 def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
@@ -42,6 +43,8 @@ def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
     cs[CS.VY_EST] = x0[X.VEL_Y]
     cs[CS.PX_EST] = x0[X.POS_X] - x0[X.VEL_X] * dt
     cs[CS.PY_EST] = x0[X.POS_Y] - x0[X.VEL_Y] * dt
+    for i in range(3):
+        cs[CS.DELTA_DEM + i] = x0[X.DELTA + i]
     return cs
 
 
@@ -126,7 +129,14 @@ def controller_step(
         wxb, wyb = washout_accel(px_e, py_e, vx_e, vy_e, psi_new, c[C.WO_KV], c[C.WO_KD])
         ax_dem += wxb
         ay_dem += wyb
-    yaw_dem = ref[REF.YAW_ACC]
+    # full yaw (paper §3.1) with yaw-orientation feedback, the one feedback the open-loop
+    # setups have (paper §3.4.1): heading and yaw rate follow the vehicle's. It fades out at
+    # standstill, where turning the base in place would only give false yaw cues.
+    speed = math.hypot(vxb, vyb)
+    ts = min(1.0, speed / c[C.V_STAND])
+    fade = ts * ts * (3.0 - 2.0 * ts)
+    yaw_dem = ref[REF.YAW_ACC] + fade * (c[C.YAW_KP] * (ref[REF.YAW] - psi_new) + c[C.YAW_KD] * (
+        ref[REF.YAW_RATE] - r))
 
     # ---- PI disturbance rejection on the measured accelerations (CLC setups)
     ax_cmd = ax_dem
@@ -138,9 +148,14 @@ def controller_step(
         ez = cs[CS.YAW_DEM_PREV] - y_meas[Y.IMU_YAW_ACC]
         lim_a = c[C.ILIM_A]
         lim_z = c[C.ILIM_YAW]
-        ix = min(max(cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
-        iy = min(max(cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
-        iz = min(max(cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
+        # near standstill the base has no lateral authority (no slip without motion): the
+        # integrators then leak instead of winding up
+        leak = 1.0
+        if speed < c[C.V_STAND]:
+            leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_STAND])
+        ix = min(max(leak * cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+        iy = min(max(leak * cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+        iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
         cs_new[CS.I_AX] = ix
         cs_new[CS.I_AY] = iy
         cs_new[CS.I_YAW] = iz
@@ -159,17 +174,26 @@ def controller_step(
     util = distribute_forces(
         m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
         c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f)
+    # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
+    # the velocity the commanded accelerations give after the horizon tau (platform frame:
+    # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and
+    # provides the lateral force by its explicit slip angle instead (eq. 8).
+    tau = c[C.T_PRED] if c[C.DYNAMIC] < 0.5 else 0.0
+    vxp = vxb + tau * (ax_cmd + r * vyb)
+    vyp = vyb + tau * (ay_cmd - r * vxb)
+    rp = r + tau * yaw_cmd
     for i in range(3):
         wx = c[C.WHEEL_X + i]
         wy = c[C.WHEEL_Y + i]
-        vwx = vxb - r * wy
-        vwy = vyb + r * wx
+        vwx = vxp - rp * wy
+        vwy = vyp + rp * wx
         delta_dem, torque, alpha = wheel_command(
-            vwx, vwy, f[2 * i], f[2 * i + 1], y_meas[Y.STEER_ANGLE + i], c[C.DYNAMIC],
+            vwx, vwy, f[2 * i], f[2 * i + 1], cs[CS.DELTA_DEM + i], c[C.DYNAMIC],
             c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
             int(c[C.ROOT_MODE]), c[C.ROOT_STEP])
         u[i] = torque
         u[3 + i] = delta_dem
+        cs_new[CS.DELTA_DEM + i] = delta_dem
         d[D.SLIP_DEM + i] = alpha
         d[D.FZ_EST + i] = fz[i]
         d[D.F_DEM + i] = math.hypot(f[2 * i], f[2 * i + 1])

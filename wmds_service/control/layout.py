@@ -12,7 +12,8 @@ class REF(IntEnum):
     AY = 1  # m/s^2
     YAW_RATE = 2  # rad/s
     YAW_ACC = 3  # rad/s^2
-    N = 4
+    YAW = 4  # rad, vehicle heading relative to its start
+    N = 5
 
 
 class CS(IntEnum):
@@ -33,7 +34,8 @@ class CS(IntEnum):
     AX_DEM_PREV = 12  # previous MCA demand, for the PI error against the latest IMU sample
     AY_DEM_PREV = 13
     YAW_DEM_PREV = 14
-    N = 15
+    DELTA_DEM = 15  # rad, previous steer demand per wheel (15..17): held at standstill
+    N = 18
 
 
 class D(IntEnum):
@@ -92,4 +94,7 @@ class C(IntEnum):
     KI_YAW = 44
     ILIM_A = 45
     ILIM_YAW = 46
-    N = 47
+    T_PRED = 47  # s, prediction horizon of the wheel velocity
+    YAW_KP = 48  # 1/s^2, yaw-orientation feedback (all setups, paper §3.4.1)
+    YAW_KD = 49  # 1/s
+    N = 50

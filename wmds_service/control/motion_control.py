@@ -13,8 +13,8 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
   torque M = F_long * r_wheel, eq. (1).
 * near standstill (|v_i| < v_stand) no lateral force is possible: the steer target blends
   (smoothstep in |v_i|) from the velocity heading toward the demanded force direction (the
-  wheel then pushes along its own axis); with almost no force demanded as well, the current
-  angle is held. The blend is continuous, so there are no jumps and no chatter, and nothing
+  wheel then pushes along its own axis) once the wheel's force demand exceeds
+  ``hold_force_n`` (fully from twice that); below it the current angle is held. The blend is continuous, so there are no jumps and no chatter, and nothing
   divides by the speed.
 """
 
@@ -96,7 +96,9 @@ def wheel_command(
 ) -> tuple[float, float, float]:
     """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad].
 
-    ``vx, vy`` wheel velocity and ``fx, fy`` demanded wheel force, platform frame.
+    ``vx, vy`` wheel velocity and ``fx, fy`` demanded wheel force, platform frame;
+    ``delta_now`` the previous steer demand (what "hold" holds: holding the measured angle
+    would let a turning wheel keep turning under the servo's integral action).
     """
     speed = math.hypot(vx, vy)
     f_mag = math.hypot(fx, fy)
@@ -122,10 +124,11 @@ def wheel_command(
     rho_h = rho
     if abs(wrap_pi(rho_h - delta_now)) > 0.5 * math.pi:
         rho_h = rho_h + math.pi
-    wf = f_mag / f_hold
-    if wf > 1.0:
-        wf = 1.0
-    wf = (1.0 - w) * wf
+    # the force direction takes over only for a clear demand (f_hold .. 2 f_hold), so that
+    # small residual demands at standstill do not turn the wheels around
+    tf = f_mag / f_hold - 1.0
+    tf = 0.0 if tf < 0.0 else (1.0 if tf > 1.0 else tf)
+    wf = (1.0 - w) * tf * tf * (3.0 - 2.0 * tf)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
     hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)

@@ -70,6 +70,14 @@ class Washout:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Yaw:
+    """Yaw-orientation feedback (paper §3.4.1: the open-loop setups' only feedback)."""
+
+    orientation_kp_1_s2: float = 4.0
+    orientation_kd_1_s: float = 2.8
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class MotionControl:
     """Motion control (paper §3.2)."""
 
@@ -77,12 +85,13 @@ class MotionControl:
     cornering_stiffness_scale: float = 1.0
     friction_limit: float = 0.9
     standstill_speed_m_s: float = 0.5
-    hold_force_n: float = 50.0
+    hold_force_n: float = 200.0
     allocation_iterations: int = 30
     root_tolerance_rad: float = 1e-12
     root_finder: int = 0
     discrete_step_rad: float = 0.0005
     state_source: int = 0
+    prediction_horizon_s: float = 0.15
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -103,11 +112,13 @@ class PI:
 class ControlParams:
     tilt: Tilt = Tilt()
     washout: Washout = Washout()
+    yaw: Yaw = Yaw()
     mc: MotionControl = MotionControl()
     pi: PI = PI()
 
 
-CONTROL_SECTIONS: dict[str, type] = {"tilt": Tilt, "washout": Washout, "mc": MotionControl, "pi": PI}
+CONTROL_SECTIONS: dict[str, type] = {
+    "tilt": Tilt, "washout": Washout, "yaw": Yaw, "mc": MotionControl, "pi": PI}
 STATE_SOURCES = ("calculated", "ideal")
 
 
@@ -193,6 +204,9 @@ def build_control_vector(
     c[C.ROOT_MODE] = control.mc.root_finder
     c[C.ROOT_STEP] = control.mc.discrete_step_rad
     c[C.STATE_SRC] = control.mc.state_source
+    c[C.T_PRED] = control.mc.prediction_horizon_s
+    c[C.YAW_KP] = control.yaw.orientation_kp_1_s2
+    c[C.YAW_KD] = control.yaw.orientation_kd_1_s
     c[C.CLOSED] = 1.0 if setup.closed_loop else 0.0
     pi = control.pi
     c[C.KP_AX], c[C.KP_AY], c[C.KP_YAW] = pi.kp_ax, pi.kp_ay, pi.kp_yaw
