@@ -116,7 +116,7 @@ SUMO_SCENARIOS: dict[str, SumoScenario] = {
             description="Stop-and-go in the queue behind a traffic light",
         ),
         SumoScenario(
-            name="sumo-reverse-park", directory="reverse_park", duration_s=45.0,
+            name="sumo-reverse-park", directory="reverse_park", duration_s=50.0,
             description="Stop beside a kerbside gap, wait for traffic, reverse into it "
                         "(reversing scripted)",
             reverse_park=_reverse_park.ReverseParkScript(),
