@@ -59,7 +59,8 @@ def summary_table(metrics: dict[str, Any]) -> str:
     a = metrics["actuators"]
     lines.append(
         f"workspace: max distance {w['max_distance_m']:.1f} m, bbox {w['bbox_m'][0]:.1f} x "
-        f"{w['bbox_m'][1]:.1f} m, hull {w['hull_area_m2']:.0f} m^2, tilt {w['max_tilt_rad']:.3f} rad"
+        f"{w['bbox_m'][1]:.1f} m, hull {w['hull_area_m2']:.0f} m^2, "
+        f"tilt {w['max_tilt_rad']:.3f} rad"
         + ("  EXCEEDS LIMIT" if w.get("exceeds_limit") else ""))
     lines.append(
         f"actuators: friction use max {a['friction_utilization_max']:.2f}, torque peak "

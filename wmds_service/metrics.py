@@ -91,6 +91,17 @@ def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[st
     return out
 
 
+def tracking(result: SimulationResult) -> dict[str, float]:
+    """Distance between the WMDS CG and the reference vehicle, both from the start. With
+    washout off the WMDS drives the maneuver at full scale, so this measures drift."""
+    n = result.n_steps
+    ref = result.reference
+    px = result.states[1:, X.POS_X] - result.states[0, X.POS_X]
+    py = result.states[1:, X.POS_Y] - result.states[0, X.POS_Y]
+    dev = np.hypot(px - (ref.x_m[1:n + 1] - ref.x_m[0]), py - (ref.y_m[1:n + 1] - ref.y_m[0]))
+    return {"path_deviation_max_m": float(dev.max()), "path_deviation_end_m": float(dev[-1])}
+
+
 def actuators(result: SimulationResult) -> dict[str, float]:
     """Friction utilisation |F|/Fz of the tires, torque, steer rate, electrical power/energy."""
     y = result.outputs
@@ -138,4 +149,5 @@ def compute_metrics(
         "reference": reference_quality(ref),
         "workspace": workspace(result, limit_m),
         "actuators": actuators(result),
+        "tracking": tracking(result),
     }

@@ -25,7 +25,7 @@ from wmds_service.control.closed_loop import (
     initial_outputs,
     run_chunk,
 )
-from wmds_service.control.layout import D, REF
+from wmds_service.control.layout import REF, D
 from wmds_service.control.params import ControlParams, Setup, build_control_vector
 from wmds_service.reference import ReferenceMotion
 

@@ -24,7 +24,7 @@ from plant.layout import X, Y
 from plant.model import plant_step
 from wmds_service.control.allocation import distribute_forces, wheel_loads
 from wmds_service.control.cueing import tilt_target, tilt_track, washout_accel
-from wmds_service.control.layout import CS, D, REF, C
+from wmds_service.control.layout import CS, REF, C, D
 from wmds_service.control.motion_control import wheel_command
 
 FloatArray = NDArray[np.float64]

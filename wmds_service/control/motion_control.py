@@ -14,8 +14,8 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
 * near standstill (|v_i| < v_stand) no lateral force is possible: the steer target blends
   (smoothstep in |v_i|) from the velocity heading toward the demanded force direction (the
   wheel then pushes along its own axis) once the wheel's force demand exceeds
-  ``hold_force_n`` (fully from twice that); below it the current angle is held. The blend is continuous, so there are no jumps and no chatter, and nothing
-  divides by the speed.
+  ``hold_force_n`` (fully from twice that); below it the previous demand is held. The
+  blend is continuous, so there are no jumps and no chatter, and nothing divides by speed.
 """
 
 from __future__ import annotations

@@ -49,29 +49,44 @@ def plain_frame(frame: Mapping[str, Any]) -> dict[str, float | int | None]:
     return out
 
 
-def summarize(metrics: Mapping[str, Any]) -> dict[str, float]:
-    """Headline metrics of a run: the finite numbers at the top level and one level down.
+# Headline metrics of wmds_service.metrics, by dotted path, where present.
+HEADLINE_KEYS: tuple[str, ...] = tuple(
+    f"errors.{axis}.{stat}"
+    for axis in ("ax", "ay", "yaw_acc")
+    for stat in ("rms", "p95_abs", "max_abs")
+) + (
+    "workspace.max_distance_m",
+    "workspace.max_tilt_rad",
+    "actuators.friction_utilization_max",
+    "actuators.power_peak_w",
+    "actuators.energy_j",
+)
 
-    Nested keys are joined with a dot (``ax.rms``). Lists and deeper levels (CDFs, series)
-    stay in ``metrics.json`` only.
-    """
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, float]:
     out: dict[str, float] = {}
-
-    def take(key: str, value: object) -> None:
-        if isinstance(value, bool):
-            return
-        if isinstance(value, int | float):
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, f"{name}."))
+        elif isinstance(value, int | float) and not isinstance(value, bool):
             number = float(value)
             if math.isfinite(number):
-                out[key] = number
-
-    for key, value in metrics.items():
-        if isinstance(value, Mapping):
-            for sub, inner in value.items():
-                take(f"{key}.{sub}", inner)
-        else:
-            take(str(key), value)
+                out[name] = number
     return out
+
+
+def summarize(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """Headline metrics of a run, by dotted key (``errors.ax.rms``): plain finite floats.
+
+    The keys of :data:`HEADLINE_KEYS` that the run has; if it has none of them (another
+    metrics layout), every finite number of the first two levels.
+    """
+    flat = _flatten(metrics)
+    headline = {key: flat[key] for key in HEADLINE_KEYS if key in flat}
+    if headline:
+        return headline
+    return {key: value for key, value in flat.items() if key.count(".") <= 1}
 
 
 def sha256_file(path: Path) -> str:

@@ -117,13 +117,17 @@ def tjunction(dt_s: float = 0.001) -> ReferenceMotion:
     )
 
 
+H8_DESIGN_SPEED_M_S = 12.2  # paper Table 6; the path is the same at every speed (Fig. 14)
+
+
 def horizontal8(speed_m_s: float = 12.2, duration_s: float = 60.0,
                 dt_s: float = 0.001, name: str = "horizontal8") -> ReferenceMotion:
     """Paper Table 6: figure eight of two 25 m circles at constant speed, starting at the
-    crossing point (straight), alternating left and right laps."""
+    crossing point (straight), alternating left and right laps. The curvature transitions
+    are laid out for 12.2 m/s, so the slow variant drives the same path (paper Fig. 14)."""
     k = 1.0 / CORNER_RADIUS_M
-    lt_half = _transition_length(speed_m_s, k)  # 0 -> +k at the start
-    lt_full = _transition_length(speed_m_s, 2 * k)  # +k -> -k between the loops
+    lt_half = _transition_length(H8_DESIGN_SPEED_M_S, k)  # 0 -> +k at the start
+    lt_full = _transition_length(H8_DESIGN_SPEED_M_S, 2 * k)  # +k -> -k between the loops
     lap = 2.0 * math.pi * CORNER_RADIUS_M
     knots = [(0.0, lt_half, k)]
     s_pos = lt_half + lap - 0.5 * lt_half - 0.5 * lt_full

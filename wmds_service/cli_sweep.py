@@ -1,0 +1,42 @@
+"""``wmds sweep``: a grid over scenarios x setups x parameter values, in parallel."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("sweep", help="grid of scenarios x setups x parameter values")
+    p.add_argument("--scenario", required=True, help="comma-separated scenario names")
+    p.add_argument("--setup", default="dynCLC", help="comma-separated setups")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="grid axis (repeatable), e.g. tire.cornering_stiffness_scale=0.6,1")
+    p.add_argument("--duration", type=float, default=None, help="run only the first N s")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from wmds_service.runner import validate_job
+    from wmds_service.sweep import expand_grid, parse_grid, run_sweep, write_summary
+
+    out = Path(args.out)
+    grid = parse_grid(args.set)
+    jobs = expand_grid(args.scenario.split(","), args.setup.split(","), grid,
+                       duration_s=args.duration, out_root=out)
+    for job in jobs:  # fail fast on names and keys, before starting workers
+        validate_job(job.scenario, job.setup, job.duration_s, job.params)
+    t0 = time.perf_counter()
+    rows = run_sweep(jobs, workers=args.workers)
+    wall = time.perf_counter() - t0
+    jpath, cpath = write_summary(rows, out)
+    failed = [r for r in rows if "error" in r]
+    print(f"{len(rows)} runs in {wall:.1f} s ({len(rows) / wall:.2f} runs/s), "
+          f"{len(failed)} failed; wrote {cpath} and {jpath}")
+    for r in failed:
+        print(f"  FAILED {r['scenario']} {r['setup']} {r['params']}: {r['error']}")
+    return 1 if failed else 0

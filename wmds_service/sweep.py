@@ -1,0 +1,183 @@
+"""Parallel sweeps: grids of scenario x setup x parameter values in worker processes.
+
+Each worker process runs one simulation at a time (libsumo allows one per process and holds
+the GIL; numba kernels load from the disk cache, so workers pay no compile). A job that fails
+yields a row with its error and the others go on.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import multiprocessing
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+HEADLINE = (
+    ("errors", "ax", "rms"), ("errors", "ay", "rms"), ("errors", "yaw_acc", "rms"),
+    ("errors", "ax", "p95_abs"), ("errors", "ay", "p95_abs"), ("errors", "yaw_acc", "p95_abs"),
+    ("errors", "ay", "drift_per_min"), ("workspace", "max_distance_m"),
+    ("workspace", "hull_area_m2"), ("actuators", "friction_utilization_max"),
+    ("actuators", "power_peak_w"), ("actuators", "energy_j"),
+)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SweepJob:
+    """One run of a sweep."""
+
+    scenario: str
+    setup: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+    duration_s: float | None = None
+    out_dir: str | None = None  # where to write this run's metrics.json (None: nowhere)
+    keep_signals: int = 0  # >0: return ref/sim signals decimated by this factor (reports)
+
+
+def expand_grid(
+    scenarios: Sequence[str], setups: Sequence[str], grid: Mapping[str, Sequence[Any]],
+    *, fixed: Mapping[str, Any] | None = None, duration_s: float | None = None,
+    out_root: Path | None = None,
+) -> list[SweepJob]:
+    """Every combination of scenario, setup and grid values (keys in ``grid`` order)."""
+    keys = list(grid)
+    jobs = []
+    for sc, st, values in itertools.product(scenarios, setups,
+                                            itertools.product(*(grid[k] for k in keys))):
+        params = dict(fixed or {})
+        params.update(zip(keys, values, strict=True))
+        tag = "_".join(f"{k.split('.')[-1]}={v}" for k, v in zip(keys, values, strict=True))
+        out = None
+        if out_root is not None:
+            out = str(out_root / "runs" / f"{sc}__{st}" / (tag or "default"))
+        jobs.append(SweepJob(scenario=sc, setup=st, params=params, duration_s=duration_s,
+                             out_dir=out))
+    return jobs
+
+
+def headline(metrics: Mapping[str, Any]) -> dict[str, float]:
+    """The headline numbers of a run's metrics, flattened to ``a.b.c`` keys."""
+    out = {}
+    for path in HEADLINE:
+        v: Any = metrics
+        for p in path:
+            v = v[p]
+        out[".".join(path)] = v
+    return out
+
+
+def run_one(job: SweepJob) -> dict[str, Any]:
+    """Run one sweep job in this process; returns its row (inputs, metrics or error)."""
+    from wmds_service.errors import InputError
+    from wmds_service.outputs import write_metrics
+    from wmds_service.runner import prepare_job, run_job
+
+    row: dict[str, Any] = {"scenario": job.scenario, "setup": job.setup,
+                           "params": dict(job.params)}
+    try:
+        cfg = prepare_job(job.scenario, job.setup, job.duration_s, job.params)
+        result, metrics = run_job(cfg)
+    except (InputError, ValueError, RuntimeError) as exc:
+        row["error"] = f"{type(exc).__name__}: {exc}"
+        return row
+    if job.out_dir is not None:
+        out = Path(job.out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        write_metrics(metrics, out)
+    row["metrics"] = metrics
+    if job.keep_signals > 0:
+        k = job.keep_signals
+        ref = result.reference
+        n = result.n_steps
+        sim = result.perceived()
+        row["signals"] = {
+            "t": result.t_s[::k].tolist(),
+            "ax_ref": ref.ax_m_s2[:n:k].tolist(), "ay_ref": ref.ay_m_s2[:n:k].tolist(),
+            "yaw_acc_ref": ref.yaw_acc_rad_s2[:n:k].tolist(),
+            "ax": sim[0][::k].tolist(), "ay": sim[1][::k].tolist(),
+            "yaw_acc": sim[2][::k].tolist(),
+        }
+    return row
+
+
+def run_sweep(
+    jobs: Sequence[SweepJob], *, workers: int | None = None, progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Run ``jobs`` in ``workers`` processes (default: CPU count); rows in job order."""
+    workers = max(1, workers or os.cpu_count() or 1)
+    rows: list[dict[str, Any] | None] = [None] * len(jobs)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), unit="run", desc="sweep")
+    if workers == 1:
+        for i, job in enumerate(jobs):
+            rows[i] = run_one(job)
+            if bar is not None:
+                bar.update(1)
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            futures = {pool.submit(run_one, job): i for i, job in enumerate(jobs)}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                try:
+                    rows[i] = fut.result()
+                except Exception as exc:  # a crashed worker fails only its job
+                    rows[i] = {"scenario": jobs[i].scenario, "setup": jobs[i].setup,
+                               "params": dict(jobs[i].params),
+                               "error": f"worker failed: {exc!r}"}
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    return [r for r in rows if r is not None]
+
+
+def write_summary(rows: Iterable[Mapping[str, Any]], out_dir: Path) -> tuple[Path, Path]:
+    """``summary.json`` (rows with headline metrics) and ``summary.csv`` (one line per run)."""
+    from wmds_service.outputs import atomic_write
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    flat = []
+    for r in rows:
+        line: dict[str, Any] = {"scenario": r["scenario"], "setup": r["setup"]}
+        line.update({f"param.{k}": v for k, v in r["params"].items()})
+        if "metrics" in r:
+            line.update(headline(r["metrics"]))
+            line["error"] = ""
+        else:
+            line["error"] = r.get("error", "")
+        flat.append(line)
+    cols: list[str] = []
+    for line in flat:
+        cols.extend(k for k in line if k not in cols)
+    jpath = out_dir / "summary.json"
+    with atomic_write(jpath) as fh:
+        json.dump(flat, fh, indent=2)
+    cpath = out_dir / "summary.csv"
+    with atomic_write(cpath) as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(flat)
+    return jpath, cpath
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
+    """``key=v1,v2,...`` items to a grid of parsed values."""
+    from wmds_service.cli import parse_set
+    from wmds_service.errors import InputError
+
+    grid: dict[str, list[Any]] = {}
+    for item in items:
+        if "=" not in item:
+            raise InputError("--set", f"expected key=v1,v2,..., got '{item}'")
+        key, raw = item.split("=", 1)
+        grid[key.strip()] = [parse_set([f"x={v}"])["x"] for v in raw.split(",") if v.strip()]
+    return grid
