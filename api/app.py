@@ -36,13 +36,19 @@ def service_config(settings: Settings) -> ServiceConfig:
     )
 
 
-def _with_catalog_enums(schema: dict[str, Any], choices: dict[str, list[str]]) -> dict[str, Any]:
-    """Declare the valid scenario and setup names as enums of the job request."""
-    request = schema.get("components", {}).get("schemas", {}).get("JobRequest", {})
+def _with_catalog_enums(
+    schema: dict[str, Any], choices: dict[str, list[str]], parameter_keys: list[str]
+) -> dict[str, Any]:
+    """Declare the valid scenario and setup names and parameter keys in the job request."""
+    properties = (
+        schema.get("components", {}).get("schemas", {}).get("JobRequest", {}).get("properties", {})
+    )
     for field, names in choices.items():
-        prop = request.get("properties", {}).get(field)
-        if prop is not None and names:
-            prop["enum"] = list(names)
+        if field in properties and names:
+            properties[field]["enum"] = list(names)
+    params = properties.get("params")
+    if params is not None and parameter_keys:
+        params["propertyNames"] = {"enum": list(parameter_keys)}
     return schema
 
 
@@ -95,7 +101,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     def openapi_schema() -> dict[str, Any]:
         if app.openapi_schema is None:
-            app.openapi_schema = _with_catalog_enums(app.openapi(), app.state.choices)
+            app.openapi_schema = _with_catalog_enums(
+                app.openapi(), app.state.choices, catalog.parameter_keys()
+            )
         return app.openapi_schema
 
     @app.get("/openapi.json", include_in_schema=False, dependencies=guarded)

@@ -30,3 +30,8 @@ def catalog_choices(settings: Settings) -> dict[str, list[str]]:
         "scenario": [info.name for info in runner.list_scenarios()],
         "setup": list(runner.list_setups()),
     }
+
+
+def parameter_keys() -> list[str]:
+    """Dotted keys a job may override (``params``)."""
+    return list(runner.parameter_keys())

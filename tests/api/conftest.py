@@ -25,8 +25,14 @@ TERMINAL = ("succeeded", "failed", "cancelled")
 
 # A short real run: the paper's figure-eight at 7.1 m/s, cut to a few seconds.
 SHORT_JOB = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 3.0}
-# Long enough to stay running while a test works on it (always cancelled or killed).
-LONG_JOB = {"scenario": "horizontal8", "setup": "kinOLC", "duration_s": 60.0}
+# A minute of the figure-eight at a 0.25 ms step: stays running (over a minute of wall time)
+# while a test works on it; always cancelled or killed.
+LONG_JOB = {
+    "scenario": "horizontal8",
+    "setup": "kinOLC",
+    "duration_s": 60.0,
+    "params": {"solver.dt_s": 0.00025},
+}
 
 
 def worker_pids(marker: str) -> list[int]:

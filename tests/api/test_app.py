@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -75,14 +76,16 @@ def done_job(client: TestClient, h: SimpleNamespace) -> dict:
     return {"job": job, "live_frames": frames, "live_end": end}
 
 
-@pytest.fixture(scope="module")
-def blocked(make_module_client, h: SimpleNamespace) -> TestClient:  # type: ignore[no-untyped-def]
-    """A client whose only worker slot is held by a long job: new jobs stay queued."""
+@pytest.fixture(scope="class")
+def blocked(make_module_client, h: SimpleNamespace) -> Iterator[TestClient]:  # type: ignore[no-untyped-def]
+    """A client whose only worker slot is held by a long job: new jobs stay queued. The
+    long job is cancelled after the class."""
     client = make_module_client(max_workers=1)
     blocker = client.post("/v1/jobs", json=h.LONG_JOB).json()
     h.wait_status(client, blocker["id"], ("running",), timeout_s=30)
     client.blocker_id = blocker["id"]  # type: ignore[attr-defined]
-    return client
+    yield client
+    assert client.delete(f"/v1/jobs/{blocker['id']}").status_code == 200
 
 
 # -- health and catalog -----------------------------------------------------------------------
@@ -374,57 +377,58 @@ def test_bad_idempotency_key_is_422(client: TestClient) -> None:
 # -- queued jobs: idempotency, paging, cancel -------------------------------------------------
 
 
-def test_idempotency_key(blocked: TestClient) -> None:
-    key = {"Idempotency-Key": "order-66"}
-    first = blocked.post("/v1/jobs", json=GOOD, headers=key)
-    assert first.status_code == 201
-    assert first.json()["status"] == "queued"
-    assert "idempotent-replayed" not in first.headers
-    same = blocked.post("/v1/jobs", json={**GOOD, "duration_s": 2}, headers=key)
-    assert same.status_code == 201
-    assert same.json()["id"] == first.json()["id"]
-    assert same.headers["idempotent-replayed"] == "true"
-    other = blocked.post("/v1/jobs", json={**GOOD, "setup": "kinOLC"}, headers=key)
-    assert other.status_code == 409
-    assert other.json()["job_id"] == first.json()["id"]
-    fresh = blocked.post("/v1/jobs", json=GOOD)
-    assert fresh.status_code == 201 and fresh.json()["id"] != first.json()["id"]
-    for job_id in (first.json()["id"], fresh.json()["id"]):
-        assert blocked.delete(f"/v1/jobs/{job_id}").status_code == 200
+class TestQueuedJobs:
+    """Jobs that stay queued behind a running one: idempotency, cancel, paging."""
 
+    def test_idempotency_key(self, blocked: TestClient) -> None:
+        key = {"Idempotency-Key": "order-66"}
+        first = blocked.post("/v1/jobs", json=GOOD, headers=key)
+        assert first.status_code == 201
+        assert first.json()["status"] == "queued"
+        assert "idempotent-replayed" not in first.headers
+        same = blocked.post("/v1/jobs", json={**GOOD, "duration_s": 2}, headers=key)
+        assert same.status_code == 201
+        assert same.json()["id"] == first.json()["id"]
+        assert same.headers["idempotent-replayed"] == "true"
+        other = blocked.post("/v1/jobs", json={**GOOD, "setup": "kinOLC"}, headers=key)
+        assert other.status_code == 409
+        assert other.json()["job_id"] == first.json()["id"]
+        fresh = blocked.post("/v1/jobs", json=GOOD)
+        assert fresh.status_code == 201 and fresh.json()["id"] != first.json()["id"]
+        for job_id in (first.json()["id"], fresh.json()["id"]):
+            assert blocked.delete(f"/v1/jobs/{job_id}").status_code == 200
 
-def test_cancel_queued_job(blocked: TestClient) -> None:
-    job = blocked.post("/v1/jobs", json=GOOD).json()
-    assert job["status"] == "queued"
-    assert blocked.get(f"/v1/jobs/{job['id']}/metrics").status_code == 409
-    assert blocked.get(f"/v1/jobs/{job['id']}/artifacts").json()["artifacts"] == []
-    with blocked.websocket_connect(f"/v1/jobs/{job['id']}/stream") as ws:
-        cancelled = blocked.delete(f"/v1/jobs/{job['id']}")
-        frames, end = read_ws(ws)
-    assert cancelled.status_code == 200
-    assert cancelled.json()["status"] == "cancelled"
-    assert cancelled.json()["finished_at"] is not None
-    assert frames == [] and end["status"] == "cancelled"
-    again = blocked.delete(f"/v1/jobs/{job['id']}")
-    assert again.status_code == 409 and again.json()["status"] == "cancelled"
-    assert blocked.get(f"/v1/jobs/{job['id']}/metrics").json()["status"] == "cancelled"
+    def test_cancel_queued_job(self, blocked: TestClient) -> None:
+        job = blocked.post("/v1/jobs", json=GOOD).json()
+        assert job["status"] == "queued"
+        assert blocked.get(f"/v1/jobs/{job['id']}/metrics").status_code == 409
+        assert blocked.get(f"/v1/jobs/{job['id']}/artifacts").json()["artifacts"] == []
+        with blocked.websocket_connect(f"/v1/jobs/{job['id']}/stream") as ws:
+            cancelled = blocked.delete(f"/v1/jobs/{job['id']}")
+            frames, end = read_ws(ws)
+        assert cancelled.status_code == 200
+        assert cancelled.json()["status"] == "cancelled"
+        assert cancelled.json()["finished_at"] is not None
+        assert frames == [] and end["status"] == "cancelled"
+        again = blocked.delete(f"/v1/jobs/{job['id']}")
+        assert again.status_code == 409 and again.json()["status"] == "cancelled"
+        assert blocked.get(f"/v1/jobs/{job['id']}/metrics").json()["status"] == "cancelled"
 
-
-def test_paging(blocked: TestClient) -> None:
-    ids = [blocked.post("/v1/jobs", json=GOOD).json()["id"] for _ in range(3)]
-    for job_id in ids:
-        blocked.delete(f"/v1/jobs/{job_id}")
-    page = blocked.get("/v1/jobs", params={"status": "cancelled", "limit": 2}).json()
-    assert [j["id"] for j in page["items"]][:2] == ids[::-1][:2]
-    assert page["next_cursor"] is not None
-    rest = blocked.get(
-        "/v1/jobs", params={"status": "cancelled", "limit": 2, "cursor": page["next_cursor"]}
-    ).json()
-    seen = [j["id"] for j in page["items"] + rest["items"]]
-    assert seen[:3] == ids[::-1]
-    running = blocked.get("/v1/jobs", params={"status": "running"}).json()
-    assert [j["id"] for j in running["items"]] == [blocked.blocker_id]  # type: ignore[attr-defined]
-    assert running["next_cursor"] is None
+    def test_paging(self, blocked: TestClient) -> None:
+        ids = [blocked.post("/v1/jobs", json=GOOD).json()["id"] for _ in range(3)]
+        for job_id in ids:
+            blocked.delete(f"/v1/jobs/{job_id}")
+        page = blocked.get("/v1/jobs", params={"status": "cancelled", "limit": 2}).json()
+        assert [j["id"] for j in page["items"]][:2] == ids[::-1][:2]
+        assert page["next_cursor"] is not None
+        rest = blocked.get(
+            "/v1/jobs", params={"status": "cancelled", "limit": 2, "cursor": page["next_cursor"]}
+        ).json()
+        seen = [j["id"] for j in page["items"] + rest["items"]]
+        assert seen[:3] == ids[::-1]
+        running = blocked.get("/v1/jobs", params={"status": "running"}).json()
+        assert [j["id"] for j in running["items"]] == [blocked.blocker_id]  # type: ignore[attr-defined]
+        assert running["next_cursor"] is None
 
 
 # -- running jobs: cancel, crash, time limit --------------------------------------------------

@@ -177,7 +177,9 @@ def test_sigkill_and_restart_recovers(server_factory, h: SimpleNamespace) -> Non
     finished = h.wait_status(http, finished["id"], timeout_s=90)
     assert finished["status"] == "succeeded"
     artifacts = http.get(f"/v1/jobs/{finished['id']}/artifacts").json()
-    running = http.post("/v1/jobs", json=h.LONG_JOB).json()
+    response = http.post("/v1/jobs", json=h.LONG_JOB)
+    assert response.status_code == 201, response.text
+    running = response.json()
     h.wait_status(http, running["id"], ("running",), timeout_s=30)
     h.wait_until(lambda: h.worker_pids(running["id"]), 30, "the running job's worker")
     queued = http.post("/v1/jobs", json=h.SHORT_JOB).json()
