@@ -8,7 +8,7 @@ import json
 from collections.abc import Callable
 from typing import Literal
 
-import msgpack
+import msgpack  # type: ignore[import-untyped]
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from starlette.websockets import WebSocket
 

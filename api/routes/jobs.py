@@ -9,7 +9,14 @@ from fastapi.responses import FileResponse
 from pydantic import JsonValue
 
 from api.deps import JobServiceDep
-from api.routes.responses import CONFLICT, INVALID, NOT_FOUND, QUEUE_FULL, TOO_LARGE
+from api.routes.responses import (
+    CONFLICT,
+    INVALID,
+    NOT_FOUND,
+    QUEUE_FULL,
+    TOO_LARGE,
+    Responses,
+)
 from api.schemas import ArtifactList, ArtifactOut, JobOut, JobPage, JobRequest
 from wmds_service.jobs import JobStatus
 
@@ -28,7 +35,7 @@ MEDIA_TYPES = {
     ".html": "text/html",
     ".txt": "text/plain",
 }
-_DOWNLOAD = {
+_DOWNLOAD: Responses = {
     200: {
         "description": "The file",
         "content": {media: {} for media in sorted(set(MEDIA_TYPES.values()))},
@@ -76,7 +83,7 @@ async def list_jobs(
     cursor: Annotated[str | None, Query(pattern=CURSOR_PATTERN)] = None,
 ) -> JobPage:
     """Jobs, newest first, one page at a time."""
-    jobs, next_cursor = service.list(
+    jobs, next_cursor = service.page(
         status=status, limit=limit, cursor=None if cursor is None else int(cursor)
     )
     return JobPage(

@@ -99,7 +99,7 @@ def test_idempotency(store: JobStore) -> None:
     assert info.value.job_id == first.id
     other, created_other = store.create(SPEC, idempotency_key="k2")
     assert created_other and other.id != first.id
-    assert len(store.list(limit=10)[0]) == 2
+    assert len(store.page(limit=10)[0]) == 2
 
 
 def test_queue_limit(store: JobStore) -> None:
@@ -113,13 +113,13 @@ def test_queue_limit(store: JobStore) -> None:
 def test_paging_and_filter(store: JobStore) -> None:
     ids = [store.create(SPEC)[0].id for _ in range(5)]
     store.transition(ids[1], JobStatus.QUEUED, JobStatus.CANCELLED)
-    page, cursor = store.list(limit=2)
+    page, cursor = store.page(limit=2)
     assert [j.id for j in page] == [ids[4], ids[3]]
-    page2, cursor2 = store.list(limit=2, before=cursor)
+    page2, cursor2 = store.page(limit=2, before=cursor)
     assert [j.id for j in page2] == [ids[2], ids[1]]
-    page3, cursor3 = store.list(limit=2, before=cursor2)
+    page3, cursor3 = store.page(limit=2, before=cursor2)
     assert [j.id for j in page3] == [ids[0]] and cursor3 is None
-    cancelled, _ = store.list(status=JobStatus.CANCELLED)
+    cancelled, _ = store.page(status=JobStatus.CANCELLED)
     assert [j.id for j in cancelled] == [ids[1]]
     assert store.next_queued().id == ids[0]
 

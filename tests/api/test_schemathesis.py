@@ -80,4 +80,4 @@ def test_schemathesis_all_checks(server_factory, h: SimpleNamespace, tmp_path: P
     assert cases is not None and int(cases.group(1)) >= 100, output[-3000:]
     assert "No issues found" in output or " passed" in output, output[-3000:]
     print(f"\nschemathesis: {cases.group(0)} test cases, all checks green")
-    print(output[output.find("Test Phases"):][:800])
+    print(output[output.find("Test Phases") :][:800])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import json
 import logging
 import os
@@ -18,7 +19,7 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-import msgpack
+import msgpack  # type: ignore[import-untyped]
 
 import wmds_service
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
@@ -188,9 +189,9 @@ class JobExecutor:
                 continue  # cancelled meanwhile
             task = asyncio.create_task(self._run(started), name=f"wmds-job-{job.id}")
             self._tasks[job.id] = task
-            task.add_done_callback(lambda _t, job_id=job.id: self._slot_freed(job_id))
+            task.add_done_callback(functools.partial(self._slot_freed, job.id))
 
-    def _slot_freed(self, job_id: str) -> None:
+    def _slot_freed(self, job_id: str, _task: asyncio.Task[None]) -> None:
         self._tasks.pop(job_id, None)
         self.notify()
 

@@ -28,7 +28,7 @@ class MessageStream(Protocol):
 
     def __anext__(self) -> Awaitable[Message]: ...
 
-    async def aclose(self) -> None: ...
+    def aclose(self) -> Awaitable[None]: ...
 
 
 class LiveStream:
@@ -222,11 +222,11 @@ class JobService:
             raise JobNotFound(f"no job {job_id!r}")
         return job
 
-    def list(
+    def page(
         self, *, status: JobStatus | None = None, limit: int = 50, cursor: int | None = None
     ) -> tuple[list[Job], int | None]:
         """One page of jobs, newest first, and the cursor of the next page (None at the end)."""
-        return self._store().list(status=status, limit=limit, before=cursor)
+        return self._store().page(status=status, limit=limit, before=cursor)
 
     def cancel(self, job_id: str) -> Job:
         """Cancel a queued or running job.

@@ -173,7 +173,7 @@ class JobStore:
             ).fetchone()
         return None if row is None else self._job(row)
 
-    def list(
+    def page(
         self, *, status: JobStatus | None = None, limit: int = 50, before: int | None = None
     ) -> tuple[list[Job], int | None]:
         """Jobs newest first, one page.
@@ -193,7 +193,8 @@ class JobStore:
         next_cursor : int or None
             Pass as ``before`` for the next page; None on the last page.
         """
-        where, args = [], []
+        where: list[str] = []
+        args: list[object] = []
         if status is not None:
             where.append("status = ?")
             args.append(status.value)
@@ -334,7 +335,7 @@ class JobStore:
         _, job_id, status, spec, created, started, finished, error, summary, pid = row
         return Job(
             id=str(job_id),
-            status=JobStatus(status),
+            status=JobStatus(str(status)),
             spec=JobSpec.from_dict(json.loads(str(spec))),
             created_at=_parse_time(str(created)),  # type: ignore[arg-type]
             started_at=_parse_time(started),  # type: ignore[arg-type]

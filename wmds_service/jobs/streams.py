@@ -12,10 +12,10 @@ import asyncio
 import math
 import time
 from collections import deque
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncGenerator, Mapping
 from pathlib import Path
 
-import msgpack
+import msgpack  # type: ignore[import-untyped]
 
 Frame = Mapping[str, float | int | None]
 Message = dict[str, object]
@@ -168,7 +168,7 @@ def read_frames(path: Path) -> list[dict[str, float | int | None]]:
     return frames
 
 
-async def replay(path: Path, rate_hz: float, end: Message) -> AsyncIterator[Message]:
+async def replay(path: Path, rate_hz: float, end: Message) -> AsyncGenerator[Message, None]:
     """Replay recorded frames, then ``end``.
 
     Parameters
