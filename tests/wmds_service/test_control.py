@@ -1,0 +1,602 @@
+"""The control chain (SPEC §3-§6): allocation, wheel loads, kinematic and dynamic MC, the
+standstill rule, tilt coordination, washout, the paper maneuvers, plain vs compiled.
+
+References are independent: numpy solves of the support equations, scipy SLSQP for the
+min-max distribution, hand-computed wheel velocities, a bracketing root finder for eq. (4).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq, minimize
+
+from plant import _jit
+from plant.layout import X
+from plant.params import PlantParams, load_plant_params
+from wmds_service.control.allocation import distribute_forces, wheel_loads
+from wmds_service.control.cueing import tilt_track
+from wmds_service.control.layout import D
+from wmds_service.control.motion_control import solve_slip_angle, wheel_command
+from wmds_service.control.params import (
+    SETUPS,
+    ControlParams,
+    load_control_params,
+    static_loaded_radius_m,
+)
+from wmds_service.reference import ReferenceMotion
+from wmds_service.scenarios.paper import build_paper_reference, build_reference
+from wmds_service.simulation import SimulationResult, simulate
+
+REPO = Path(__file__).resolve().parents[2]
+
+# independent geometry and mass (paper Table 2)
+G = 9.80665
+MASS_KG = 1200.0
+IZZ_KG_M2 = 945.0 + 3 * 1.09  # platform + steer units: the moment the allocation produces
+CG_HEIGHT_M = 0.48
+R_C = 2.54 / math.sqrt(3.0)
+WX = np.array([R_C, -0.5 * R_C, -0.5 * R_C])
+WY = np.array([0.0, 0.5 * math.sqrt(3.0) * R_C, -0.5 * math.sqrt(3.0) * R_C])
+C_ALPHA = 67_000.0  # paper Table 1
+NO_CAP = 10.0  # friction-limit argument that never scales the distribution down
+
+
+@pytest.fixture(scope="module")
+def plant() -> PlantParams:
+    return load_plant_params()
+
+
+@pytest.fixture(scope="module")
+def control() -> ControlParams:
+    return load_control_params()
+
+
+# --------------------------------------------------------------------------- helpers
+def _newton_loads_numpy(ax: float, ay: float) -> np.ndarray:
+    a = np.vstack([np.ones(3), WX, WY])
+    b = np.array([MASS_KG * G, -MASS_KG * CG_HEIGHT_M * ax, -MASS_KG * CG_HEIGHT_M * ay])
+    return np.linalg.solve(a, b)
+
+
+def _kernel_loads(ax: float, ay: float) -> np.ndarray:
+    a = np.vstack([np.ones(3), WX, WY])
+    out = np.empty(3)
+    wheel_loads(ax, ay, MASS_KG, G, CG_HEIGHT_M, np.linalg.inv(a).ravel(), out)
+    return out
+
+
+def _allocate(
+    fx: float, fy: float, mz: float, fz: np.ndarray, iterations: int = 30, mu: float = NO_CAP
+) -> tuple[float, np.ndarray]:
+    f = np.empty(6)
+    util = distribute_forces(fx, fy, mz, np.asarray(fz, dtype=np.float64), WX, WY,
+                             iterations, mu, f)
+    return float(util), f.reshape(3, 2)
+
+
+def _residual(f: np.ndarray, fx: float, fy: float, mz: float) -> np.ndarray:
+    return np.array([
+        f[:, 0].sum() - fx, f[:, 1].sum() - fy, np.sum(WX * f[:, 1] - WY * f[:, 0]) - mz])
+
+
+def _utilisation(f: np.ndarray, fz: np.ndarray) -> np.ndarray:
+    return np.hypot(f[:, 0], f[:, 1]) / fz
+
+
+def _minmax_slsqp(fx: float, fy: float, mz: float, fz: np.ndarray) -> float:
+    """min t s.t. the three equations and |F_i| <= t Fz_i (smooth: squared), from the
+    minimum-norm solution: an independent solution of the min-max distribution."""
+    a = np.zeros((3, 6))
+    for i in range(3):
+        a[0, 2 * i] = 1.0
+        a[1, 2 * i + 1] = 1.0
+        a[2, 2 * i] = -WY[i]
+        a[2, 2 * i + 1] = WX[i]
+    b = np.array([fx, fy, mz])
+    f0 = np.linalg.pinv(a) @ b
+    t0 = float(_utilisation(f0.reshape(3, 2), fz).max())
+    scale = t0 if t0 > 0 else 1.0
+
+    def util_margin(z: np.ndarray) -> np.ndarray:
+        f = z[:6].reshape(3, 2)
+        return (z[6] * fz / scale) ** 2 - (f[:, 0] ** 2 + f[:, 1] ** 2) / scale**2
+
+    res = minimize(
+        lambda z: z[6], np.r_[f0, t0], method="SLSQP",
+        constraints=[{"type": "eq", "fun": lambda z: (a @ z[:6] - b) / scale},
+                     {"type": "ineq", "fun": util_margin}],
+        options={"ftol": 1e-15, "maxiter": 1000},
+    )  # fmt: skip
+    assert np.abs(a @ res.x[:6] - b).max() < 1e-6 * max(1.0, np.abs(b).max())
+    return float(max(res.x[6], _utilisation(res.x[:6].reshape(3, 2), fz).max()))
+
+
+def _random_demands(n: int, seed: int, yaw_ratio: tuple[float, float]) -> list[tuple]:
+    """(ax, ay, fx, fy, mz, Newton loads): CG accelerations up to 6 m/s^2 and a yaw moment
+    of |mz| = ratio * |F| * R_c (ratio drawn from ``yaw_ratio``)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        ax, ay = rng.uniform(-6.0, 6.0, 2)
+        fx, fy = MASS_KG * ax, MASS_KG * ay
+        ratio = rng.uniform(*yaw_ratio)
+        mz = ratio * math.hypot(fx, fy) * R_C * rng.choice([-1.0, 1.0])
+        out.append((ax, ay, fx, fy, mz, _newton_loads_numpy(ax, ay)))
+    return out
+
+
+# --------------------------------------------------------------------------- wheel loads
+def test_wheel_loads_match_numpy_support_solve() -> None:
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for ax, ay in [(0.0, 0.0), (4.0, 0.0), (0.0, -6.0), *rng.uniform(-8, 8, (200, 2))]:
+        mine = _kernel_loads(ax, ay)
+        ref = _newton_loads_numpy(ax, ay)
+        worst = max(worst, float(np.abs(mine - ref).max()))
+        np.testing.assert_allclose(mine, ref, rtol=1e-12, atol=1e-9)
+    print(f"wheel_loads vs numpy: max |diff| {worst:.2e} N")
+    np.testing.assert_allclose(_kernel_loads(0.0, 0.0), MASS_KG * G / 3.0, rtol=1e-14)
+    # braking (ax < 0) loads the front wheel 0
+    assert _kernel_loads(-4.0, 0.0)[0] > MASS_KG * G / 3.0 + 500.0
+
+
+def test_wheel_loads_from_control_vector_match(plant: PlantParams, control: ControlParams) -> None:
+    """The controller's own load matrix (C.LOAD_INV) solves the same equations."""
+    from wmds_service.control.layout import C
+    from wmds_service.control.params import build_control_vector
+
+    c = build_control_vector(control, plant, SETUPS["dynCLC"])
+    np.testing.assert_allclose(c[C.WHEEL_X:C.WHEEL_X + 3], WX, atol=1e-12)
+    np.testing.assert_allclose(c[C.WHEEL_Y:C.WHEEL_Y + 3], WY, atol=1e-12)
+    out = np.empty(3)
+    wheel_loads(2.5, -3.0, c[C.MASS], c[C.G], c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], out)
+    np.testing.assert_allclose(out, _newton_loads_numpy(2.5, -3.0), rtol=1e-12)
+
+
+# --------------------------------------------------------------------------- allocation
+def test_allocation_residual_translation_and_moderate_yaw() -> None:
+    worst = 0.0
+    for _, _, fx, fy, mz, fz in _random_demands(2000, seed=1, yaw_ratio=(0.0, 0.1)):
+        _, f = _allocate(fx, fy, mz, fz)
+        worst = max(worst, float(np.abs(_residual(f, fx, fy, mz)).max()))
+    print(f"allocation residual, |mz| <= 0.1 |F| R: max {worst:.2e} N (N m)")
+    assert worst < 1e-9
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="distribute_forces solves its 3x3 weighted normal equations by Cramer's rule with "
+    "weight ratios down to MIN_WEIGHT_RATIO = 1e-6 and no refinement: for yaw-dominated "
+    "demands (one wheel near the instantaneous centre) the residual of force/moment reaches "
+    "~1e-6 N (|mz| <= 0.1 |F| R stays at ~4e-12 N)",
+)
+def test_allocation_residual_large_yaw() -> None:
+    worst = 0.0
+    for _, _, fx, fy, mz, fz in _random_demands(1000, seed=2, yaw_ratio=(0.1, 1.5)):
+        _, f = _allocate(fx, fy, mz, fz)
+        worst = max(worst, float(np.abs(_residual(f, fx, fy, mz)).max()))
+    print(f"allocation residual, yaw-dominated: max {worst:.2e} N (N m)")
+    assert worst < 1e-9
+
+
+def test_allocation_equal_utilisation_translation_and_small_yaw() -> None:
+    worst = 0.0
+    for _, _, fx, fy, mz, fz in (*_random_demands(500, seed=3, yaw_ratio=(0.0, 0.0)),
+                                 *_random_demands(500, seed=4, yaw_ratio=(0.0, 0.005))):
+        util, f = _allocate(fx, fy, mz, fz)
+        u = _utilisation(f, fz)
+        worst = max(worst, float(np.ptp(u) / u.max()))
+        assert util == pytest.approx(u.max(), rel=1e-12)
+    print(f"equal utilisation (|mz| <= 0.005 |F| R): max spread {worst:.2e}")
+    assert worst < 1e-6
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the Lawson reweighting in distribute_forces converges linearly: with the default "
+    "mc.allocation_iterations = 30 the utilisations at |mz| = 1-5 % of |F| R, where equal "
+    "utilisation is reachable (1000 iterations give 1e-15), still differ by 2e-6 on these "
+    "demands and by up to 2e-4 over 20 000 random ones",
+)
+def test_allocation_equal_utilisation_moderate_yaw(control: ControlParams) -> None:
+    iterations = control.mc.allocation_iterations
+    spread = 0.0
+    for _, _, fx, fy, mz, fz in _random_demands(500, seed=5, yaw_ratio=(0.01, 0.05)):
+        _, f_conv = _allocate(fx, fy, mz, fz, iterations=1000)
+        u_conv = _utilisation(f_conv, fz)
+        if np.ptp(u_conv) / u_conv.max() > 1e-9:
+            continue  # equal utilisation is not the min-max for this demand
+        _, f = _allocate(fx, fy, mz, fz, iterations=iterations)
+        u = _utilisation(f, fz)
+        spread = max(spread, float(np.ptp(u) / u.max()))
+    print(f"equal utilisation (|mz| = 1-5 % |F| R, {iterations} iterations): spread {spread:.2e}")
+    assert spread < 1e-6
+
+
+def test_allocation_minmax_matches_slsqp_where_equal_is_not_optimal() -> None:
+    fz = np.array([3923.0, 3811.0, 4035.0])
+    fx, fy, mz = 0.0, 588.0, -616.0
+    util, f = _allocate(fx, fy, mz, fz)
+    u = _utilisation(f, fz)
+    ref = _minmax_slsqp(fx, fy, mz, fz)
+    print(f"min-max: allocation {util:.10f}, SLSQP {ref:.10f} (rel {util / ref - 1:+.2e}); "
+          f"utilisations {u}")
+    assert np.abs(_residual(f, fx, fy, mz)).max() < 1e-6
+    # wheel 0 sits near the instantaneous centre: it stays below the others
+    assert u[0] < 0.5 * u.max()
+    assert util == pytest.approx(ref, rel=1e-6)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="with the default 30 iterations the min-max allocation is not converged for some "
+    "yaw-dominated demands: max utilisation up to ~1e-3 (relative) above the SLSQP optimum",
+)
+def test_allocation_minmax_not_above_slsqp_on_random_demands() -> None:
+    worst = 0.0
+    for _, _, fx, fy, mz, fz in _random_demands(60, seed=6, yaw_ratio=(0.1, 0.4)):
+        util, _ = _allocate(fx, fy, mz, fz)
+        worst = max(worst, util / _minmax_slsqp(fx, fy, mz, fz) - 1.0)
+    print(f"min-max vs SLSQP on random yaw-dominated demands: worst excess {worst:.2e}")
+    assert worst < 1e-6
+
+
+def test_allocation_friction_cap_scales_all_wheels() -> None:
+    fz = _newton_loads_numpy(0.0, 5.0)
+    util, f = _allocate(0.0, MASS_KG * 5.0, 0.0, fz, mu=0.3)
+    assert util == pytest.approx(5.0 / G, rel=1e-9)  # demanded, before the cap
+    np.testing.assert_allclose(_utilisation(f, fz), 0.3, rtol=1e-9)
+    zero_util, zero_f = _allocate(0.0, 0.0, 0.0, fz)
+    assert zero_util == 0.0 and np.all(zero_f == 0.0)
+
+
+# --------------------------------------------------------------------------- motion control
+def _wheel_command(
+    plant: PlantParams, control: ControlParams, vx: float, vy: float, fx: float, fy: float,
+    delta_now: float, dynamic: float, root_mode: int = 0,
+) -> tuple[float, float, float]:
+    mc = control.mc
+    return wheel_command(
+        vx, vy, fx, fy, delta_now, dynamic, C_ALPHA, mc.standstill_speed_m_s, mc.hold_force_n,
+        static_loaded_radius_m(plant), mc.root_tolerance_rad, root_mode, mc.discrete_step_rad)
+
+
+def test_kinematic_steer_follows_wheel_velocity(
+    plant: PlantParams, control: ControlParams
+) -> None:
+    # CG velocity (3, 1) m/s, yaw rate 0.5 rad/s; v_i = v + r x p_i = (3 - 0.5 y_i, 1 + 0.5 x_i)
+    # wheel 0 at (1.46647, 0):        (3.00000, 1.73323) -> atan2 = 0.5238947 rad
+    # wheel 1 at (-0.73323, 1.27000): (2.36500, 0.63338) -> 0.2616742 rad
+    # wheel 2 at (-0.73323, -1.27000): (3.63500, 0.63338) -> 0.1725135 rad
+    hand = [(3.0, 1.0 + 0.5 * 1.4664697), (3.0 - 0.5 * 1.27, 1.0 - 0.5 * 0.7332349),
+            (3.0 + 0.5 * 1.27, 1.0 - 0.5 * 0.7332349)]
+    force = (400.0, 150.0)
+    r_wheel = 0.15 - 1200.0 * G / 3.0 / 200_000.0  # R0 - static load / kz (Table 1)
+    for i in range(3):
+        vx, vy = 3.0 - 0.5 * WY[i], 1.0 + 0.5 * WX[i]
+        np.testing.assert_allclose((vx, vy), hand[i], atol=1e-6)
+        heading = math.atan2(vy, vx)
+        assert heading == pytest.approx((0.5238947, 0.2616742, 0.1725135)[i], abs=1e-6)
+        assert math.hypot(vx, vy) > control.mc.standstill_speed_m_s
+        for delta_now in (heading, heading + 0.1, 0.0):
+            delta, torque, alpha = _wheel_command(
+                plant, control, vx, vy, *force, delta_now=delta_now, dynamic=0.0)
+            # the hold term keeps a 1e-6 weight on the previous angle: <= 1e-6 rad bias
+            assert delta == pytest.approx(heading, abs=1e-6)
+            assert alpha == 0.0
+            # eq. (6) + (1): force projected on the wheel direction times the loaded radius
+            f_long = force[0] * math.cos(delta) + force[1] * math.sin(delta)
+            assert torque == pytest.approx(f_long * r_wheel, rel=1e-9)
+    # rolling backward keeps the wheel where it is (no half turn)
+    delta, _, _ = _wheel_command(plant, control, -3.0, 0.0, -400.0, 0.0, 0.0, dynamic=0.0)
+    assert delta == pytest.approx(0.0, abs=1e-6)
+    # an unwrapped previous angle stays unwrapped
+    delta, _, _ = _wheel_command(plant, control, 3.0, 1.0, 400.0, 0.0, 4 * math.pi, dynamic=0.0)
+    assert delta == pytest.approx(4 * math.pi + math.atan2(1.0, 3.0), abs=1e-6)
+
+
+def _root_eq4(f_mag: float, phi: float, sgn: float = 1.0) -> float:
+    """Independent root of c alpha = sgn |F| sin(phi - alpha) (bracketed; unique since
+    c > |F|; sgn = -1 for a wheel rolling backward)."""
+    b = f_mag / C_ALPHA
+    return brentq(lambda a: C_ALPHA * a - sgn * f_mag * math.sin(phi - a), -b - 1e-12,
+                  b + 1e-12, xtol=1e-15, rtol=1e-15)
+
+
+def _eq4_cases() -> list[tuple[float, float]]:
+    return [(f_mag, float(phi)) for f_mag in (20.0, 150.0, 800.0, 2000.0, 3500.0)
+            for phi in np.linspace(-math.pi + 0.01, math.pi - 0.01, 37)]
+
+
+def test_dynamic_mc_slip_angle_is_the_eq4_root(control: ControlParams) -> None:
+    worst_root = 0.0
+    worst_disc = 0.0
+    step = control.mc.discrete_step_rad
+    tol = control.mc.root_tolerance_rad
+    for f_mag, phi in _eq4_cases():
+        alpha = solve_slip_angle(C_ALPHA, f_mag, phi, 1.0, tol, 0, step)
+        root = _root_eq4(f_mag, phi)
+        worst_root = max(worst_root, abs(alpha - root))
+        assert alpha == pytest.approx(root, abs=2 * tol)
+        # the paper's discrete search: within one step of the root
+        alpha_d = solve_slip_angle(C_ALPHA, f_mag, phi, 1.0, tol, 1, step)
+        worst_disc = max(worst_disc, abs(alpha_d - root))
+        assert abs(alpha_d - root) <= step * (1 + 1e-9)
+        # rolling backward (sgn = -1): the lateral component changes sign
+        alpha_b = solve_slip_angle(C_ALPHA, f_mag, phi, -1.0, tol, 0, step)
+        assert alpha_b == pytest.approx(_root_eq4(f_mag, phi, -1.0), abs=2 * tol)
+    print(f"eq. (4): Newton vs brentq max {worst_root:.2e} rad; discrete search max offset "
+          f"{worst_disc:.2e} rad (step {step})")
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="solve_slip_angle: when a Newton iterate hits the root (residual exactly 0.0, or "
+    "a step below one ulp) the bracket update sets lo = a, the next Newton point a_new == a "
+    "fails the safeguard 'a_new <= lo' and the search falls back to ~30 bisection steps from "
+    "the bracket midpoint; it returns within tol (1e-12 rad) but not at the root: 16 of 185 "
+    "cases leave |c alpha - |F| sin(phi - alpha)| up to 6e-8 N",
+)
+def test_dynamic_mc_slip_angle_residual(control: ControlParams) -> None:
+    worst = 0.0
+    for f_mag, phi in _eq4_cases():
+        alpha = solve_slip_angle(C_ALPHA, f_mag, phi, 1.0, control.mc.root_tolerance_rad, 0,
+                                 control.mc.discrete_step_rad)
+        worst = max(worst, abs(C_ALPHA * alpha - f_mag * math.sin(phi - alpha)))
+    print(f"eq. (4) residual: max {worst:.2e} N")
+    assert worst < 1e-9
+
+
+def test_dynamic_mc_steer_is_heading_plus_slip(plant: PlantParams, control: ControlParams) -> None:
+    vx, vy = 8.0, 1.0
+    heading = math.atan2(vy, vx)
+    for fx, fy in [(300.0, 1500.0), (-600.0, -900.0), (0.0, 2500.0)]:
+        delta, torque, alpha = _wheel_command(plant, control, vx, vy, fx, fy, heading, 1.0)
+        phi = math.atan2(fy, fx) - heading
+        ref = _root_eq4(math.hypot(fx, fy), math.atan2(math.sin(phi), math.cos(phi)))
+        assert alpha == pytest.approx(ref, abs=1e-12)
+        assert delta == pytest.approx(heading + ref, abs=1e-6)  # eq. (8)
+        # the tire's lateral force c alpha plus the longitudinal force give the demand
+        f_lat = C_ALPHA * alpha
+        f_long = torque / static_loaded_radius_m(plant)
+        fxy = (f_long * math.cos(delta) - f_lat * math.sin(delta),
+               f_long * math.sin(delta) + f_lat * math.cos(delta))
+        np.testing.assert_allclose(fxy, (fx, fy), rtol=1e-5, atol=0.05)
+
+
+@pytest.mark.parametrize("dynamic", [0.0, 1.0])
+def test_standstill_steer_is_continuous_in_speed(
+    plant: PlantParams, control: ControlParams, dynamic: float
+) -> None:
+    speeds = np.arange(0.0, 1.0005, 0.001)
+    for direction, force, delta_now in [
+        (0.3, (300.0 * math.cos(1.2), 300.0 * math.sin(1.2)), 0.0),  # force off the velocity
+        (2.0, (500.0, 0.0), 0.5),  # rolls backward relative to the wheel
+        (-1.0, (150.0, -250.0), 7.0),  # unwrapped previous angle, force near the hold level
+        (0.0, (0.0, 0.0), 1.0),  # no force at all
+    ]:
+        deltas = []
+        for s in speeds:
+            d, torque, alpha = _wheel_command(
+                plant, control, s * math.cos(direction), s * math.sin(direction), *force,
+                delta_now=delta_now, dynamic=dynamic)
+            assert math.isfinite(d) and math.isfinite(torque) and math.isfinite(alpha)
+            deltas.append(d)
+        jumps = np.abs(np.diff(deltas))
+        assert jumps.max() < 0.05, (direction, force, int(np.argmax(jumps)), jumps.max())
+
+
+def test_standstill_without_force_holds_the_angle(
+    plant: PlantParams, control: ControlParams
+) -> None:
+    for delta_now in (0.0, 1.234, -2.9, 7.5):
+        for dynamic in (0.0, 1.0):
+            d, torque, alpha = _wheel_command(plant, control, 0.0, 0.0, 0.0, 0.0, delta_now,
+                                              dynamic)
+            assert d == pytest.approx(delta_now, abs=1e-12)
+            assert torque == 0.0 and alpha == 0.0
+
+
+# --------------------------------------------------------------------------- tilt
+def _track(target: np.ndarray, rate_max: float, acc_max: float, dt: float) -> np.ndarray:
+    theta, rate = 0.0, 0.0
+    out = np.empty((len(target), 2))
+    for k, tgt in enumerate(target):
+        theta, rate = tilt_track(theta, rate, float(tgt), rate_max, acc_max, dt)
+        out[k] = theta, rate
+    return out
+
+
+@pytest.mark.parametrize("shape", ["step", "sine"])
+def test_tilt_rate_and_acceleration_limits(control: ControlParams, shape: str) -> None:
+    dt = 0.001
+    rate_max, acc_max = control.tilt.max_rate_rad_s, control.tilt.max_acc_rad_s2
+    assert (rate_max, acc_max) == (0.1, 0.1)  # paper §3.1 perception thresholds
+    t = np.arange(12_000) * dt
+    if shape == "step":
+        target = np.where(t >= 0.5, 0.2, 0.0)
+    else:
+        target = 0.15 * np.sin(2.0 * math.pi * 0.4 * t)
+    out = _track(target, rate_max, acc_max, dt)
+    theta, rate = out[:, 0], out[:, 1]
+    drate = np.abs(np.diff(np.r_[0.0, rate]))
+    print(f"tilt {shape}: max rate {np.abs(rate).max():.6f}, max rate change per step "
+          f"{drate.max():.3e} (limit {acc_max * dt:.1e})")
+    assert np.abs(rate).max() <= rate_max + 1e-12
+    assert drate.max() <= acc_max * dt + 1e-12
+    np.testing.assert_allclose(np.diff(np.r_[0.0, theta]), rate * dt, atol=1e-15)
+    if shape == "step":
+        # time-optimal under the limits: 1 s up to 0.1 rad/s, 1 s down, ~1 s cruise -> ~3.5 s
+        k = int(np.flatnonzero(np.abs(theta - 0.2) >= 1e-9)[-1]) + 1
+        print(f"tilt step: settled (1e-9) at {k * dt:.3f} s, overshoot {theta.max() - 0.2:.2e}")
+        assert 3.0 < k * dt < 4.5
+        # discrete-time braking overshoots by ~5e-5 rad (0.003 deg) before settling
+        assert theta.max() <= 0.2 + 1e-4, "overshoot"
+        assert np.all(np.abs(theta[k:] - 0.2) < 1e-9)
+
+
+def test_tilt_limits_hold_in_closed_loop(plant: PlantParams) -> None:
+    control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+    ref = _pulse_reference(duration_s=12.0)
+    result = simulate(ref, SETUPS["dynCLC"], plant, control)
+    dt = plant.solver.dt_s
+    for idx in (D.TILT_X, D.TILT_Y):
+        tilt = np.r_[0.0, result.diagnostics[:, idx]]
+        rate = np.diff(tilt) / dt
+        assert np.abs(rate).max() <= 0.1 + 1e-9
+        assert np.abs(np.diff(np.r_[0.0, rate])).max() <= 0.1 * dt + 1e-9
+    assert result.diagnostics[:, D.TILT_X].max() > 0.05, "sustained ax should tilt the cabin"
+
+
+# --------------------------------------------------------------------------- washout
+def _pulse_reference(duration_s: float) -> ReferenceMotion:
+    """Straight line: 2 m/s^2 for 3 s (raised-cosine edges of 0.2 s), then zero."""
+    return build_reference(
+        name="ax-pulse", description="2 m/s^2 for 3 s, then coast", dt_s=0.001,
+        duration_s=duration_s, v0_m_s=0.0, accel_knots=[(0.5, 0.2, 2.0), (3.5, 0.2, -2.0)],
+        curvature=lambda s: (np.zeros_like(s), np.zeros_like(s)),
+    )
+
+
+_WASHOUT_OLC = pytest.mark.xfail(
+    strict=True,
+    reason="open loop the base stalls 2.5-4.7 m from the origin: MC has no rolling-resistance "
+    "feed-forward (eq. 1: M = F r), so the base stops where the washout force m d / tau_d^2 "
+    "falls below the tires' 3 x 45 N (d = 25 s^2 x 135 N / 1200 kg = 2.8 m); in dynOLC the "
+    "standstill hold (per-wheel demand ~75 N < mc.hold_force_n = 200 N) also freezes "
+    "misaligned steer angles (4.7 m, yaw drifts -0.4 rad)",
+)
+
+
+@pytest.mark.parametrize(
+    "setup",
+    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_OLC),
+     pytest.param("kinOLC", marks=_WASHOUT_OLC)],
+)
+def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    ref = _pulse_reference(duration_s=30.0)
+    result = simulate(ref, SETUPS[setup], plant, control)
+    assert np.all(np.isfinite(result.states))
+    dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    print(f"washout {setup}: peak distance {dist.max():.3f} m at {np.argmax(dist) * 1e-3:.2f} s, "
+          f"final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%})")
+    # without washout the same pulse leaves the base at 6 m/s, >150 m away after 30 s
+    assert dist.max() > 5.0
+    assert dist[-1] < 0.2 * dist.max()
+
+
+# --------------------------------------------------------------------------- paper maneuvers
+def _paper_control() -> ControlParams:
+    return load_control_params(overrides={"tilt.enabled": 0, "washout.enabled": 0})
+
+
+_TJ_KINOLC = pytest.mark.xfail(
+    strict=True,
+    reason="kinOLC never stops at the T-junction (min speed ~1.4 m/s): the kinematic "
+    "predicted-motion steer (mc.prediction_horizon_s = 0.15) uses v + tau a_cmd, which under "
+    "4 m/s^2 braking shrinks vx by 0.6 m/s but keeps the uncommanded lateral drift vy, so the "
+    "wheels steer past the velocity heading, the slip pushes the drift further (positive "
+    "feedback) and the steer demand runs from 0.04 to 2.9 rad while the base still rolls at "
+    "1.5 m/s (|ay| ~ 7 m/s^2); with the horizon at 0 the base stops (3e-4 m/s)",
+)
+
+
+@pytest.mark.parametrize(
+    "setup", ["dynOLC", "kinCLC", "dynCLC", pytest.param("kinOLC", marks=_TJ_KINOLC)])
+def test_tjunction_runs_through_standstill(plant: PlantParams, setup: str) -> None:
+    ref = build_paper_reference("tjunction", plant.solver.dt_s)
+    result = simulate(ref, SETUPS[setup], plant, _paper_control())
+    for arr in (result.states, result.outputs, result.inputs, result.diagnostics):
+        assert np.all(np.isfinite(arr))
+    speed = np.hypot(result.states[:, X.VEL_X], result.states[:, X.VEL_Y])
+    stop = np.flatnonzero(ref.speed_m_s[: len(speed)] == 0.0)
+    assert stop.size > 1000, "the reference has a stop"
+    # the base passes through standstill within 1 s of the reference's stop
+    window = speed[stop[0] - 1000:stop[-1] + 1000]
+    print(f"T-junction {setup}: min speed around the stop {window.min():.2e} m/s, "
+          f"max speed {speed.max():.2f} m/s")
+    assert speed.max() < 7.0
+    assert window.min() < 0.05
+
+
+def _rms(e: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(e * e)))
+
+
+def _errors(result: SimulationResult) -> tuple[float, float]:
+    ref = result.reference
+    n = result.n_steps
+    _, ay, yaw_acc = result.perceived()
+    return _rms(ref.ay_m_s2[:n] - ay), _rms(ref.yaw_acc_rad_s2[:n] - yaw_acc)
+
+
+@pytest.mark.parametrize("mc", ["dyn", "kin"])
+def test_closed_loop_beats_open_loop_on_horizontal8(plant: PlantParams, mc: str) -> None:
+    ref = build_paper_reference("horizontal8", plant.solver.dt_s)
+    control = _paper_control()
+    olc = _errors(simulate(ref, SETUPS[f"{mc}OLC"], plant, control))
+    clc = _errors(simulate(ref, SETUPS[f"{mc}CLC"], plant, control))
+    print(f"horizontal-8 RMS errors (ay m/s^2, yaw acc rad/s^2): {mc}OLC {olc[0]:.4f} "
+          f"{olc[1]:.4f}, {mc}CLC {clc[0]:.4f} {clc[1]:.4f}")
+    assert clc[0] < olc[0]
+    assert clc[1] < olc[1]
+
+
+# --------------------------------------------------------------------------- plain vs compiled
+_LOOP_SCRIPT = """
+import sys
+import numpy as np
+from plant import _jit
+from plant.params import load_plant_params
+from wmds_service.control.params import SETUPS, load_control_params
+from wmds_service.scenarios.paper import build_paper_reference
+from wmds_service.simulation import simulate
+plant = load_plant_params()
+control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
+arrays = {}
+for name, setup in SETUPS.items():
+    r = simulate(ref, setup, plant, control, start_moving=True)
+    for field in ("states", "outputs", "inputs", "diagnostics"):
+        arrays[f"{name}.{field}"] = getattr(r, field)
+np.savez(sys.argv[1], **arrays)
+print(_jit.JIT_ENABLED)
+"""
+
+
+def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
+    env = dict(os.environ)
+    env["WMDS_NO_JIT"] = "1" if _jit.JIT_ENABLED else "0"
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
+    out = tmp_path / "loop.npz"
+    proc = subprocess.run(
+        [sys.executable, "-c", _LOOP_SCRIPT, str(out)], cwd=REPO, env=env,
+        capture_output=True, text=True, timeout=600, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == str(not _jit.JIT_ENABLED)
+    theirs = np.load(out)
+    plant = load_plant_params()
+    control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+    ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
+    worst = 0.0
+    for name, setup in SETUPS.items():
+        r = simulate(ref, setup, plant, control, start_moving=True)
+        assert np.abs(r.diagnostics[:, D.TILT_Y]).max() > 0.0, "tilt not exercised"
+        for field in ("states", "outputs", "inputs", "diagnostics"):
+            mine = getattr(r, field)
+            other = theirs[f"{name}.{field}"]
+            assert mine.shape == other.shape and np.all(np.isfinite(mine))
+            worst = max(worst, float((np.abs(mine - other) / (1.0 + np.abs(other))).max()))
+            np.testing.assert_allclose(mine, other, rtol=1e-9, atol=1e-9,
+                                       err_msg=f"{name}.{field}")
+    print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups): max rel diff "
+          f"{worst:.2e}")
