@@ -9,9 +9,13 @@ vectors F_i (6 unknowns, 3 equations). Every weighted minimum-norm solution
 exactly. The weights are iterated, ``c_i <- Fz_i / |A_i^T lambda|`` (a Lawson-type
 reweighting), which drives the utilisations ``|F_i| / Fz_i`` toward a common value, and the
 iterate with the lowest maximum utilisation is kept: the min-max ("largest equal friction
-reserve") distribution. Where the demand allows it all three utilisations are equal; when a
-wheel sits near the instantaneous centre of the demanded motion (large yaw moment, little
-force) loading it up to the others' utilisation would raise the maximum, and it stays below.
+reserve") distribution. The reweighting is warm-started from the previous step's weights and
+then polished by Newton's method on the equal-utilisation equations (all three
+``|F_i|/Fz_i`` equal, the min-max point when all wheels are active), which converges to
+round-off. When a wheel sits near the instantaneous centre of the demanded motion (large yaw
+moment, little force) no such point exists, and the best reweighting iterate (lowest maximum)
+is kept, with that wheel below the others. A final minimum-norm projection makes the force and
+moment equations hold to round-off in every case.
 If the maximum exceeds the friction limit, all forces are scaled down together.
 """
 
@@ -26,6 +30,7 @@ from plant._jit import kernel
 
 FloatArray = NDArray[np.float64]
 MIN_WEIGHT_RATIO = 1e-6
+NEWTON_ITERATIONS = 12
 
 
 @kernel
@@ -57,9 +62,123 @@ def _solve3(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
 
 
 @kernel
+def _constraint_residual(b: FloatArray, wx: FloatArray, wy: FloatArray, f: FloatArray,
+                         out: FloatArray) -> None:
+    """out = b - sum_i A_i F_i (force x, force y, moment)."""
+    out[0] = b[0]
+    out[1] = b[1]
+    out[2] = b[2]
+    for i in range(3):
+        out[0] -= f[2 * i]
+        out[1] -= f[2 * i + 1]
+        out[2] -= wx[i] * f[2 * i + 1] - wy[i] * f[2 * i]
+
+
+@kernel
+def _project_constraints(b: FloatArray, wx: FloatArray, wy: FloatArray, f: FloatArray) -> None:
+    """Minimum-norm correction F += A^T (A A^T)^-1 (b - A F): the equations then hold to
+    round-off whatever the conditioning of the weighted solve was."""
+    res = np.empty(3)
+    _constraint_residual(b, wx, wy, f, res)
+    g = np.zeros(9)
+    for i in range(3):
+        g[0] += 1.0
+        g[2] += -wy[i]
+        g[4] += 1.0
+        g[5] += wx[i]
+        g[8] += wx[i] * wx[i] + wy[i] * wy[i]
+    g[6] = g[2]
+    g[7] = g[5]
+    lam = np.empty(3)
+    _solve3(g, res, lam)
+    for i in range(3):
+        f[2 * i] += lam[0] - wy[i] * lam[2]
+        f[2 * i + 1] += lam[1] + wx[i] * lam[2]
+
+
+@kernel
+def _equal_utilisation_newton(
+    b: FloatArray, fz: FloatArray, wx: FloatArray, wy: FloatArray, lam0: FloatArray,
+    f_out: FloatArray,
+) -> bool:
+    """Solve |nu| sum_i Fz_i A_i w_i/|w_i| = b (w_i = A_i^T nu) by Newton from ``lam0``'s
+    direction; on success write F_i = |nu| Fz_i w_i/|w_i| into f_out and return True."""
+    nu = np.empty(3)
+    # initial scale: the common utilisation of the reweighting iterate
+    util0 = 0.0
+    for i in range(3):
+        util0 += math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fz[i] / 3.0
+    nl = math.sqrt(lam0[0] ** 2 + lam0[1] ** 2 + lam0[2] ** 2)
+    if nl <= 0.0 or util0 <= 0.0:
+        return False
+    for j in range(3):
+        nu[j] = lam0[j] / nl * util0
+    h = np.empty(3)
+    jac = np.empty(9)
+    step = np.empty(3)
+    bnorm = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
+    for _ in range(NEWTON_ITERATIONS):
+        mu = math.sqrt(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2)
+        g = np.zeros(3)
+        dg = np.zeros(9)
+        for i in range(3):
+            a0 = nu[0] - wy[i] * nu[2]
+            a1 = nu[1] + wx[i] * nu[2]
+            n = math.sqrt(a0 * a0 + a1 * a1)
+            if n < 1e-14 * mu:
+                return False
+            u0 = a0 / n
+            u1 = a1 / n
+            g[0] += fz[i] * u0
+            g[1] += fz[i] * u1
+            g[2] += fz[i] * (wx[i] * u1 - wy[i] * u0)
+            # d(u)/d(w) = (I - u u^T)/n ; d(w)/d(nu) = A_i^T ; then A_i (...) A_i^T
+            p00 = (1.0 - u0 * u0) / n
+            p01 = -u0 * u1 / n
+            p11 = (1.0 - u1 * u1) / n
+            # rows of A_i: (1, 0), (0, 1), (-y, x); columns of A_i^T the same
+            r = (-wy[i], wx[i])
+            m00 = p00
+            m01 = p01
+            m02 = p00 * r[0] + p01 * r[1]
+            m11 = p11
+            m12 = p01 * r[0] + p11 * r[1]
+            m22 = r[0] * (p00 * r[0] + p01 * r[1]) + r[1] * (p01 * r[0] + p11 * r[1])
+            dg[0] += fz[i] * m00
+            dg[1] += fz[i] * m01
+            dg[2] += fz[i] * m02
+            dg[4] += fz[i] * m11
+            dg[5] += fz[i] * m12
+            dg[8] += fz[i] * m22
+        dg[3] = dg[1]
+        dg[6] = dg[2]
+        dg[7] = dg[5]
+        for j in range(3):
+            h[j] = b[j] - mu * g[j]
+        if math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2) <= 1e-12 * bnorm:
+            for i in range(3):
+                a0 = nu[0] - wy[i] * nu[2]
+                a1 = nu[1] + wx[i] * nu[2]
+                n = math.sqrt(a0 * a0 + a1 * a1)
+                f_out[2 * i] = mu * fz[i] * a0 / n
+                f_out[2 * i + 1] = mu * fz[i] * a1 / n
+            return True
+        # J = g nu^T/mu + mu dg
+        for r_ in range(3):
+            for c_ in range(3):
+                jac[3 * r_ + c_] = g[r_] * nu[c_] / mu + mu * dg[3 * r_ + c_]
+        _solve3(jac, h, step)
+        if not (math.isfinite(step[0]) and math.isfinite(step[1]) and math.isfinite(step[2])):
+            return False
+        for j in range(3):
+            nu[j] += step[j]
+    return False
+
+
+@kernel
 def distribute_forces(
     fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
-    iterations: int, mu_limit: float, f_out: FloatArray,
+    iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
 ) -> float:
     """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
 
@@ -67,6 +186,7 @@ def distribute_forces(
     ----------
     fz : (3,) wheel loads [N] (weights of the friction utilisation)
     f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
+    weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
     b = np.empty(3)
@@ -78,14 +198,16 @@ def distribute_forces(
     c = np.empty(3)
     fzs = np.empty(3)
     fz_floor = 1e-3 * (abs(fz[0]) + abs(fz[1]) + abs(fz[2])) + 1e-9
+    warm = weights[0] > 0.0 and weights[1] > 0.0 and weights[2] > 0.0
     for i in range(3):
         fzs[i] = fz[i] if fz[i] > fz_floor else fz_floor
-        c[i] = fzs[i]
+        c[i] = weights[i] if warm else fzs[i]
     if abs(fx) + abs(fy) + abs(mz) < 1e-12:
         for j in range(6):
             f_out[j] = 0.0
         return 0.0
     best = np.empty(6)
+    best_lam = np.zeros(3)
     util = np.inf
     for _ in range(iterations + 1):
         for j in range(9):
@@ -116,12 +238,26 @@ def distribute_forces(
             util = it_util
             for j in range(6):
                 best[j] = f_out[j]
+            for j in range(3):
+                best_lam[j] = lam[j]
         cmax = max(c[0], max(c[1], c[2]))
         for i in range(3):
             # bounded weight ratio keeps the 3x3 system well conditioned
             c[i] = max(c[i] / cmax, MIN_WEIGHT_RATIO)
     for j in range(6):
         f_out[j] = best[j]
+    for i in range(3):
+        weights[i] = c[i]
+    # Newton polish of the equal-utilisation point (KKT point of the min-max with all three
+    # wheels active): F_i = mu Fz_i w_i/|w_i|, w_i = A_i^T nu, mu = |nu|, constraints = b.
+    # Converges quadratically from the reweighting iterate; kept only if it converges.
+    if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out):
+        util = 0.0
+        for i in range(3):
+            u = math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fzs[i]
+            if u > util:
+                util = u
+    _project_constraints(b, wx, wy, f_out)
     if util > mu_limit:
         s = mu_limit / util
         for j in range(6):

@@ -29,6 +29,7 @@ from wmds_service.control.motion_control import wheel_command
 
 FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
+RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
 
 
 def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
@@ -171,16 +172,31 @@ def controller_step(
     fz = np.empty(3)
     wheel_loads(ax_cmd, ay_cmd, m, g, c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], fz)
     f = np.empty(6)
+    weights = np.empty(3)
+    for i in range(3):
+        weights[i] = cs[CS.ALLOC_W + i]
     util = distribute_forces(
         m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
-        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f)
+        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights)
+    for i in range(3):
+        cs_new[CS.ALLOC_W + i] = weights[i]
     # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
     # the velocity the commanded accelerations give after the horizon tau (platform frame:
     # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and
     # provides the lateral force by its explicit slip angle instead (eq. 8).
-    tau = c[C.T_PRED] if c[C.DYNAMIC] < 0.5 else 0.0
-    vxp = vxb + tau * (ax_cmd + r * vyb)
-    vyp = vyb + tau * (ay_cmd - r * vxb)
+    tau = c[C.T_PRED] * fade if c[C.DYNAMIC] < 0.5 else 0.0
+    # only the part of the acceleration normal to the path turns the velocity; the tangential
+    # part would flip the predicted heading when braking at low speed
+    axv = ax_cmd + r * vyb
+    ayv = ay_cmd - r * vxb
+    if speed > 1e-9:
+        ex_ = vxb / speed
+        ey_ = vyb / speed
+        at = axv * ex_ + ayv * ey_
+        axv -= at * ex_
+        ayv -= at * ey_
+    vxp = vxb + tau * axv
+    vyp = vyb + tau * ayv
     rp = r + tau * yaw_cmd
     for i in range(3):
         wx = c[C.WHEEL_X + i]
@@ -191,6 +207,10 @@ def controller_step(
             vwx, vwy, f[2 * i], f[2 * i + 1], cs[CS.DELTA_DEM + i], c[C.DYNAMIC],
             c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
             int(c[C.ROOT_MODE]), c[C.ROOT_STEP])
+        # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
+        # direction of the wheel along its steer direction (smooth through standstill)
+        v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
+        torque += c[C.RR_COEF] * fz[i] * math.tanh(v_roll / RR_SPEED_SCALE_M_S)
         u[i] = torque
         u[3 + i] = delta_dem
         cs_new[CS.DELTA_DEM + i] = delta_dem

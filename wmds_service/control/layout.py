@@ -35,7 +35,8 @@ class CS(IntEnum):
     AY_DEM_PREV = 13
     YAW_DEM_PREV = 14
     DELTA_DEM = 15  # rad, previous steer demand per wheel (15..17): held at standstill
-    N = 18
+    ALLOC_W = 18  # allocation reweighting state (18..20), warm start
+    N = 21
 
 
 class D(IntEnum):
@@ -97,4 +98,5 @@ class C(IntEnum):
     T_PRED = 47  # s, prediction horizon of the wheel velocity
     YAW_KP = 48  # 1/s^2, yaw-orientation feedback (all setups, paper §3.4.1)
     YAW_KD = 49  # 1/s
-    N = 50
+    RR_COEF = 50  # m, rolling-resistance lever R0 * QSY1 (feed-forward M = c * Fz)
+    N = 51

@@ -71,19 +71,22 @@ def solve_slip_angle(
         return lo  # the demand exceeds the linear range: saturate at the bound
     if r_hi < 0.0:
         return hi
+    # safeguarded Newton: the bracket [lo, hi] always holds the sign change
     a = 0.0
-    for _ in range(60):
+    for _ in range(100):
         r = slip_residual(a, c_alpha, f_mag, phi, sgn)
+        if r == 0.0:
+            return a
         if r > 0.0:
             hi = a
         else:
             lo = a
         dr = c_alpha + sgn * f_mag * math.cos(phi - a)
         a_new = a - r / dr if dr > 0.0 else 0.5 * (lo + hi)
-        if a_new <= lo or a_new >= hi:
-            a_new = 0.5 * (lo + hi)
         if abs(a_new - a) < tol:
             return a_new
+        if not (lo < a_new < hi):
+            a_new = 0.5 * (lo + hi)
         a = a_new
     return a
 

@@ -84,7 +84,7 @@ class MotionControl:
     cornering_stiffness_n_rad: float = 67000.0
     cornering_stiffness_scale: float = 1.0
     friction_limit: float = 0.9
-    standstill_speed_m_s: float = 0.5
+    standstill_speed_m_s: float = 2.0
     hold_force_n: float = 200.0
     allocation_iterations: int = 30
     root_tolerance_rad: float = 1e-12
@@ -92,6 +92,7 @@ class MotionControl:
     discrete_step_rad: float = 0.0005
     state_source: int = 0
     prediction_horizon_s: float = 0.15
+    rolling_resistance_feedforward: int = 1
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -145,6 +146,8 @@ def _validate(p: ControlParams) -> None:
             raise ParameterError(key, "must be 0 (off) or 1 (on)")
     if p.mc.root_finder not in (0, 1):
         raise ParameterError("mc.root_finder", "must be 0 (Newton) or 1 (discrete search)")
+    if p.mc.rolling_resistance_feedforward not in (0, 1):
+        raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
     if p.mc.state_source not in (0, 1):
         raise ParameterError("mc.state_source", "must be 0 (calculated) or 1 (ideal)")
     if p.tilt.max_angle_rad >= 0.6:
@@ -207,6 +210,9 @@ def build_control_vector(
     c[C.T_PRED] = control.mc.prediction_horizon_s
     c[C.YAW_KP] = control.yaw.orientation_kp_1_s2
     c[C.YAW_KD] = control.yaw.orientation_kd_1_s
+    tire = load_plant_tire(plant)
+    c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
+                    else 0.0)
     c[C.CLOSED] = 1.0 if setup.closed_loop else 0.0
     pi = control.pi
     c[C.KP_AX], c[C.KP_AY], c[C.KP_YAW] = pi.kp_ax, pi.kp_ay, pi.kp_yaw

@@ -100,7 +100,11 @@ def tjunction(dt_s: float = 0.001) -> ReferenceMotion:
         (t_brake, ACCEL_RAMP_S, -a), (t_brake + ACCEL_RAMP_S + hold, ACCEL_RAMP_S, a),
         (t_stop_end, ACCEL_RAMP_S, a), (t_stop_end + ACCEL_RAMP_S + hold, ACCEL_RAMP_S, -a),
     ]
-    s_stop = v0 * t_brake + 0.5 * v0 * (v0 / a)  # distance to the stop line
+    # distance to the stop line: integrate the braking profile on the time grid
+    t = np.arange(0.0, t_stop_end, dt_s)
+    acc, _ = _piecewise_smooth(t, knots[:2])
+    v = v0 + np.concatenate(([0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dt_s)))
+    s_stop = float(np.sum(0.5 * (v[1:] + v[:-1]) * dt_s))
     k = -1.0 / CORNER_RADIUS_M  # right turn
     lt = _transition_length(v0, k)
     # 90 deg: constant arc + two half-weighted transitions turn by pi/2 in total
