@@ -123,24 +123,51 @@ def initial_state(
     """Static equilibrium at the origin, optionally moving at ``speed_m_s`` along ``heading``
     (platform frame) with wheels rolling freely and steered along their velocity."""
     x = np.zeros(X.N)
+    tire = load_plant_tire(params)
+    kappa0, alpha0 = free_rolling_slips(tire.as_array(), params.static_wheel_load_n,
+                                        speed_m_s)
     vx_b = speed_m_s * math.cos(heading_rad)
     vy_b = speed_m_s * math.sin(heading_rad)
     x[X.VEL_X], x[X.VEL_Y], x[X.YAW_RATE] = vx_b, vy_b, yaw_rate_rad_s
-    tire = load_plant_tire(params)
     r_loaded = tire.unloaded_radius_m - params.static_wheel_load_n / tire.vertical_stiffness_n_m
     for i, (wx, wy) in enumerate(params.geometry.wheel_positions_m):
         ui = vx_b - yaw_rate_rad_s * wy
         vi = vy_b + yaw_rate_rad_s * wx
+        moving = math.hypot(ui, vi) > 1e-9
         if steer_rad is not None:
             delta = steer_rad[i]
-        elif math.hypot(ui, vi) > 1e-9:
-            delta = math.atan2(vi, ui)
+        elif moving:
+            # steered so that the slip angle is the free-rolling one (no lateral force)
+            delta = math.atan2(vi, ui) - alpha0
         else:
             delta = 0.0
         x[X.DELTA + i] = delta
         vcx = math.cos(delta) * ui + math.sin(delta) * vi
-        x[X.OMEGA + i] = vcx / r_loaded
+        x[X.OMEGA + i] = vcx * (1.0 + kappa0) / r_loaded
+        # tread deflections of the equilibrium: at rest the transient slips are free, so they
+        # start where the tire's ply steer / conicity and Fx offsets are balanced
+        x[X.KAPPA_T + i] = kappa0
+        x[X.ALPHA_T + i] = alpha0
     return x
+
+
+def free_rolling_slips(tp: FloatArray, fz: float, vx: float) -> tuple[float, float]:
+    """(kappa, alpha) at which the tire gives Fx = Fy = 0 at load ``fz`` (Newton on the MF):
+    the residual shifts (ply steer, conicity, SVx) otherwise push a base that stands still."""
+    kappa = 0.0
+    alpha = 0.0
+    h = 1e-7
+    for _ in range(30):
+        fx, fy, _ = mf52_forces(tp, fz, kappa, alpha, 0.0, vx)
+        fxk, _, _ = mf52_forces(tp, fz, kappa + h, alpha, 0.0, vx)
+        _, fya, _ = mf52_forces(tp, fz, kappa, alpha + h, 0.0, vx)
+        dk = fx / ((fxk - fx) / h) if fxk != fx else 0.0
+        da = fy / ((fya - fy) / h) if fya != fy else 0.0
+        kappa -= dk
+        alpha -= da
+        if abs(dk) < 1e-15 and abs(da) < 1e-15:
+            break
+    return kappa, alpha
 
 
 @kernel
