@@ -17,6 +17,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +95,8 @@ def _main(argv: list[str]) -> int:
         if source == "sumo":
             from wmds_service.scenarios import sumo_source
 
-            record = sumo_source.record_ego(name, seed, Path(opts["build_dir"]))
+            record = sumo_source.record_ego(name, seed, Path(opts["build_dir"]),
+                                            traffic=opts.get("traffic", "1") == "1")
         elif source == "highway-env":
             from wmds_service.scenarios import highway_source
 
@@ -102,7 +104,11 @@ def _main(argv: list[str]) -> int:
         else:
             raise ValueError(f"unknown traffic source '{source}'")
     except Exception as exc:  # noqa: BLE001 - the simulator's own message goes to the caller
-        out.with_suffix(".error").write_text(str(exc) or type(exc).__name__)
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        text = str(exc) or type(exc).__name__
+        if not isinstance(exc, RuntimeError):  # ours carry their context; others: where
+            text = f"{type(exc).__name__}: {text} (in {Path(where.filename).name}:{where.lineno})"
+        out.with_suffix(".error").write_text(text)
         return 3
     tmp = out.with_name(out.stem + ".partial.npz")
     np.savez(tmp, **record)

@@ -205,7 +205,8 @@ def build_scenario(spec: SumoScenario, build_root: Path) -> Path:
     return final
 
 
-def record_ego(name: str, seed: int, build_dir: Path) -> dict[str, np.ndarray]:
+def record_ego(name: str, seed: int, build_dir: Path, *, traffic: bool = True
+               ) -> dict[str, np.ndarray]:
     """Run the scenario in libsumo and record the ego (call only inside a worker process).
 
     Parameters
@@ -216,6 +217,9 @@ def record_ego(name: str, seed: int, build_dir: Path) -> dict[str, np.ndarray]:
         SUMO's random seed (``--seed``).
     build_dir : Path
         Folder returned by :func:`build_scenario`.
+    traffic : bool
+        False removes every moving vehicle but the ego as soon as it is inserted (parked
+        cars stay): the same scenario on empty roads, to measure what traffic changes.
 
     Returns
     -------
@@ -238,7 +242,7 @@ def record_ego(name: str, seed: int, build_dir: Path) -> dict[str, np.ndarray]:
             traci.start(["sumo", "-c", str(cfg), "--seed", str(int(seed)),
                          "--error-log", str(log), "--no-step-log", "true"])
             try:
-                rec = _simulate(traci, spec)
+                rec = _simulate(traci, spec, traffic)
             finally:
                 traci.close()
         except traci.TraCIException as exc:
@@ -251,7 +255,8 @@ def record_ego(name: str, seed: int, build_dir: Path) -> dict[str, np.ndarray]:
     return rec
 
 
-def _simulate(traci, spec: SumoScenario) -> dict[str, np.ndarray]:  # noqa: ANN001 - libsumo
+def _simulate(traci, spec: SumoScenario, traffic: bool  # noqa: ANN001 - libsumo module
+              ) -> dict[str, np.ndarray]:
     ego = spec.ego_id
     rows: list[tuple] = []
     lanes_seen: list[str] = []
@@ -262,6 +267,10 @@ def _simulate(traci, spec: SumoScenario) -> dict[str, np.ndarray]:  # noqa: ANN0
     while True:
         traci.simulationStep()
         t = traci.simulation.getTime()
+        if not traffic:
+            for vid in traci.simulation.getDepartedIDList():
+                if vid != ego and traci.vehicle.getTypeID(vid) != "parked":
+                    traci.vehicle.remove(vid)
         if ego in traci.simulation.getStartingTeleportIDList():
             raise RuntimeError(f"SUMO teleported the ego at t={t:.2f} s")
         if ego in traci.simulation.getCollidingVehiclesIDList():
@@ -378,8 +387,11 @@ def _link_chain(traci, a: str, b: str) -> list[str]:  # noqa: ANN001
     raise RuntimeError(f"lane '{b}' does not follow lane '{a}' in the network")
 
 
-def simulate(name: str, seed: int = 0, *, build_root: Path) -> dict[str, np.ndarray]:
+def simulate(name: str, seed: int = 0, *, build_root: Path, traffic: bool = True
+             ) -> dict[str, np.ndarray]:
     """Build the scenario and run it in a worker process; returns the ego record.
+
+    ``traffic=False`` runs it on empty roads (see :func:`record_ego`).
 
     Raises
     ------
@@ -388,7 +400,8 @@ def simulate(name: str, seed: int = 0, *, build_root: Path) -> dict[str, np.ndar
     """
     spec = _spec(name)
     build_dir = build_scenario(spec, build_root)
-    return run_in_worker("sumo", name, seed, {"build_dir": str(build_dir)})
+    return run_in_worker("sumo", name, seed,
+                         {"build_dir": str(build_dir), "traffic": "1" if traffic else "0"})
 
 
 def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) -> ReferenceMotion:
