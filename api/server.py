@@ -2,12 +2,29 @@
 
 from __future__ import annotations
 
+import logging
+import re
 from pathlib import Path
 
 import uvicorn
 
 from api.app import create_app
 from api.settings import Settings, is_loopback
+
+_TOKEN = re.compile(r"(token=)[^&\s\"']*")
+
+
+class RedactTokens(logging.Filter):
+    """Hide ``?token=`` values: uvicorn logs WebSocket paths with their query string."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.msg, str):
+            record.msg = _TOKEN.sub(r"\1***", record.msg)
+        if isinstance(record.args, tuple):
+            record.args = tuple(
+                _TOKEN.sub(r"\1***", a) if isinstance(a, str) else a for a in record.args
+            )
+        return True
 
 
 class UnsafeBindError(ValueError):
@@ -62,7 +79,7 @@ def serve(
     """
     settings = build_settings(host, port, data_dir, insecure, **overrides)
     check_bind(settings)
-    uvicorn.run(
+    config = uvicorn.Config(
         create_app(settings),
         host=settings.host,
         port=settings.port,
@@ -71,3 +88,7 @@ def serve(
         timeout_graceful_shutdown=10,
         server_header=False,
     )
+    # after uvicorn configured its loggers
+    for name in ("uvicorn.error", "uvicorn.access"):
+        logging.getLogger(name).addFilter(RedactTokens())
+    uvicorn.Server(config).run()

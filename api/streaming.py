@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import json
 from collections.abc import Callable
 from typing import Literal
 
+import anyio
 import msgpack  # type: ignore[import-untyped]
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
-from starlette.websockets import WebSocket
+from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from wmds_service.jobs import MessageStream
 from wmds_service.jobs.streams import Message
@@ -70,18 +70,31 @@ async def _until_disconnect(websocket: WebSocket) -> None:
 async def pump(websocket: WebSocket, messages: MessageStream, fmt: StreamFormat) -> None:
     """Send every message, then close with 1000; stop as soon as the client goes away.
 
-    Sending and watching for the client's close run side by side, so a disconnect is noticed
-    both while a send is pending and while waiting for the next frame.
+    Sending and watching for the client's close run side by side in one task group, so a
+    disconnect is noticed both while a send is pending and while waiting for the next frame.
     """
-    sender = asyncio.create_task(_send_all(websocket, messages, fmt))
-    watcher = asyncio.create_task(_until_disconnect(websocket))
+    finished = False
     try:
-        done, _ = await asyncio.wait({sender, watcher}, return_when=asyncio.FIRST_COMPLETED)
+        async with anyio.create_task_group() as group:
+
+            async def send() -> None:
+                nonlocal finished
+                try:
+                    await _send_all(websocket, messages, fmt)
+                    finished = True
+                except (WebSocketDisconnect, OSError, RuntimeError):
+                    pass  # the client went away mid-send
+                group.cancel_scope.cancel()
+
+            async def watch() -> None:
+                await _until_disconnect(websocket)
+                group.cancel_scope.cancel()
+
+            group.start_soon(send)
+            group.start_soon(watch)
     finally:
-        for task in (sender, watcher):
-            task.cancel()
-        await asyncio.gather(sender, watcher, return_exceptions=True)
-        await messages.aclose()
-    if sender in done and not sender.cancelled() and sender.exception() is None:
-        with contextlib.suppress(Exception):
+        with anyio.CancelScope(shield=True):
+            await messages.aclose()
+    if finished:
+        with contextlib.suppress(WebSocketDisconnect, OSError, RuntimeError):
             await websocket.close(code=1000)

@@ -448,6 +448,12 @@ def test_cancel_running_job_frees_the_slot_for_the_next(make_client, h: SimpleNa
     lazy, live = client.portal.call(service.stream, nxt["id"], 0.0)
     assert live and client.get(f"/v1/jobs/{nxt['id']}").json()["status"] == "queued"
 
+    hub = service.hub
+    with client.websocket_connect(f"/v1/jobs/{job['id']}/stream?rate_hz=0") as ws:
+        ws.receive_json()
+        h.wait_until(lambda: hub.subscriber_count(job["id"]) == 1, 10, "one subscriber")
+    # the client went away: noticed, and its subscription dropped
+    h.wait_until(lambda: hub.subscriber_count(job["id"]) == 0, 10, "the disconnect")
     with client.websocket_connect(f"/v1/jobs/{job['id']}/stream?rate_hz=0") as ws:
         response = client.delete(f"/v1/jobs/{job['id']}")
         _, end = read_ws(ws)

@@ -231,3 +231,29 @@ def test_public_bind_without_key_is_refused(h: SimpleNamespace, tmp_path) -> Non
     assert result.returncode == 2
     assert "WMDS_API_KEY" in result.stderr and "--insecure" in result.stderr
     assert not (tmp_path / "d").exists()
+
+
+def test_api_key_over_real_http_and_websocket(server_factory) -> None:  # type: ignore[no-untyped-def]
+    key = "e2e-Secret-123"
+    server = server_factory(WMDS_API_KEY=key)
+    assert httpx.get(f"{server.url}/healthz", timeout=10).status_code == 200
+    assert httpx.get(f"{server.url}/v1/jobs", timeout=10).status_code == 401
+    bad = httpx.get(f"{server.url}/v1/jobs", headers={"Authorization": "Bearer x"}, timeout=10)
+    assert bad.status_code == 401
+    good = httpx.get(f"{server.url}/v1/jobs", headers={"Authorization": f"Bearer {key}"})
+    assert good.status_code == 200
+
+    async def close_code(query: str) -> int | None:
+        async with websockets.connect(
+            f"{server.ws_url}/v1/jobs/none/stream{query}", open_timeout=10
+        ) as ws:
+            with pytest.raises(websockets.ConnectionClosed):
+                await asyncio.wait_for(ws.recv(), 10)
+            return ws.close_code
+
+    assert asyncio.run(close_code("")) == 1008
+    assert asyncio.run(close_code("?token=wrong")) == 1008
+    assert asyncio.run(close_code(f"?token={key}")) == 4404  # past the key check
+    server.stop()
+    assert key not in server.log_path.read_text(), "the token leaked into the server log"
+    assert "token=***" in server.log_path.read_text()
