@@ -5,7 +5,6 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from api.schemas import ScenarioOut, SetupOut
-from api.settings import Settings
 from wmds_service import runner
 
 router = APIRouter(prefix="/v1", tags=["catalog"])
@@ -23,9 +22,8 @@ async def list_setups() -> list[SetupOut]:
     return [SetupOut(name=name) for name in runner.list_setups()]
 
 
-def catalog_choices(settings: Settings) -> dict[str, list[str]]:
+def catalog_choices() -> dict[str, list[str]]:
     """Valid names by request field, for 422 bodies and the OpenAPI enums."""
-    del settings  # the catalog does not depend on settings (yet)
     return {
         "scenario": [info.name for info in runner.list_scenarios()],
         "setup": list(runner.list_setups()),

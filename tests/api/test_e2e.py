@@ -195,7 +195,8 @@ def test_sigkill_and_restart_recovers(server_factory, h: SimpleNamespace) -> Non
     failed = http.get(f"/v1/jobs/{running['id']}").json()
     assert failed["status"] == "failed"
     assert failed["error"] == "server restarted during run"
-    assert h.wait_status(http, queued["id"], timeout_s=90)["status"] == "succeeded"
+    after = h.wait_status(http, queued["id"], timeout_s=90)
+    assert after["status"] == "succeeded", after
     assert http.get(f"/v1/jobs/{finished['id']}").json() == finished
     assert http.get(f"/v1/jobs/{finished['id']}/artifacts").json() == artifacts
     mcap = http.get(f"/v1/jobs/{finished['id']}/artifacts/run.mcap")

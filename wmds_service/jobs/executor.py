@@ -25,7 +25,7 @@ import wmds_service
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
-from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE, WORKER_MODULE
+from wmds_service.jobs.worker import PARENT_PID_ENV, PART_SUFFIX, STREAM_FILE, WORKER_MODULE
 
 log = logging.getLogger(__name__)
 
@@ -329,6 +329,7 @@ class JobExecutor:
         root = str(Path(wmds_service.__file__).resolve().parent.parent)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
         env.setdefault("PYTHONUNBUFFERED", "1")
+        env[PARENT_PID_ENV] = str(os.getpid())
         return env
 
     # -- cancel ----------------------------------------------------------------------------

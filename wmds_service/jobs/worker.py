@@ -16,6 +16,7 @@ Files in ``JOB_DIR``: ``job.json`` (input), ``work/`` (the run writes here), ``a
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import math
@@ -30,6 +31,7 @@ from typing import IO, Any
 
 import msgpack  # type: ignore[import-untyped]
 
+from wmds_service.errors import InputError
 from wmds_service.jobs.models import ArtifactInfo, JobSpec
 
 WORKER_MODULE = "wmds_service.jobs.worker"
@@ -127,6 +129,27 @@ def publish_artifacts(work_dir: Path, artifact_dir: Path) -> list[ArtifactInfo]:
     return infos
 
 
+PARENT_PID_ENV = "WMDS_WORKER_PARENT_PID"
+
+
+def _die_with_parent() -> None:
+    """Ask the kernel for SIGKILL when the server dies (Linux), whatever holds the GIL.
+
+    The stdin watch below also takes the process group down, but it is a Python thread and
+    cannot run while a compiled kernel holds the GIL.
+    """
+    parent = os.environ.get(PARENT_PID_ENV)
+    if not sys.platform.startswith("linux") or parent is None:
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != int(parent):  # the server died before the request took effect
+        os.killpg(os.getpgrp(), signal.SIGKILL)
+
+
 def _watch_parent(stdin: IO[bytes]) -> None:
     """Block on stdin; at end of file the server is gone, so take the process group down."""
     try:
@@ -197,7 +220,10 @@ def run_job(
             summary = summarize(metrics)
         except Exception as error:  # every failure is the job's, reported to the server
             traceback.print_exc()
-            send({"type": "error", "message": str(error) or type(error).__name__})
+            message = (
+                str(error) if isinstance(error, InputError) else f"{type(error).__name__}: {error}"
+            )
+            send({"type": "error", "message": message})
             return 1
     os.replace(stream_part, job_dir / STREAM_FILE)
     artifacts = publish_artifacts(work_dir, job_dir / "artifacts")
@@ -220,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m wmds_service.jobs.worker JOB_ID JOB_DIR", file=sys.stderr)
         return 2
     job_dir = Path(args[1])
+    _die_with_parent()
     # The pipe is ours alone: stray prints of the run (SUMO, numba) go to the log instead.
     channel = _Channel(os.dup(1))
     os.dup2(2, 1)

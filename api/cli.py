@@ -1,0 +1,45 @@
+"""The ``serve`` command line, shared by ``python -m api`` and ``wmds serve``.
+
+Flags: ``--host`` (127.0.0.1), ``--port`` (8000), ``--data-dir`` (./wmds-data), ``--insecure``;
+every other setting comes from ``WMDS_*`` environment variables (:class:`api.settings.Settings`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from api.server import UnsafeBindError, serve
+
+
+def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``serve`` flags (defaults come from ``WMDS_*`` environment variables)."""
+    parser.add_argument("--host", default=None, help="bind address (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, default=None, help="port (default 8000)")
+    parser.add_argument(
+        "--data-dir", default=None, help="job store and artifacts (default ./wmds-data)"
+    )
+    parser.add_argument(
+        "--insecure",
+        action="store_true",
+        default=None,
+        help="allow a non-loopback address without WMDS_API_KEY",
+    )
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    """Run ``serve`` from parsed flags; exit status 2 when the bind is refused."""
+    try:
+        serve(host=args.host, port=args.port, data_dir=args.data_dir, insecure=args.insecure)
+    except UnsafeBindError as error:
+        print(f"wmds serve: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m api``."""
+    parser = argparse.ArgumentParser(prog="python -m api", description="Serve the WMDS API.")
+    add_serve_arguments(parser)
+    return run_serve(parser.parse_args(argv))
