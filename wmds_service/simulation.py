@@ -25,7 +25,7 @@ from wmds_service.control.closed_loop import (
     initial_outputs,
     run_chunk,
 )
-from wmds_service.control.layout import REF, D
+from wmds_service.control.layout import REF, C, D
 from wmds_service.control.params import ControlParams, Setup, build_control_vector
 from wmds_service.reference import ReferenceMotion
 
@@ -80,6 +80,7 @@ def reference_array(ref: ReferenceMotion) -> FloatArray:
     r[:, REF.YAW_RATE] = ref.yaw_rate_rad_s
     r[:, REF.YAW_ACC] = ref.yaw_acc_rad_s2
     r[:, REF.YAW] = ref.yaw_rad - ref.yaw_rad[0]
+    r[:, REF.SPEED] = ref.speed_m_s
     return r
 
 
@@ -122,6 +123,7 @@ def simulate(
     pp = build_plant_vector(plant_params)
     tp = load_plant_tire(plant_params).as_array()
     cv = build_control_vector(control_params, plant_params, setup)
+    cv[C.FULL_SCALE] = 1.0 if start_moving else 0.0
     if start_moving:
         x0 = initial_state(plant_params, speed_m_s=float(reference.speed_m_s[0]),
                            yaw_rate_rad_s=float(reference.yaw_rate_rad_s[0]))

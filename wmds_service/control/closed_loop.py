@@ -30,6 +30,7 @@ from wmds_service.control.motion_control import wheel_command
 FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
+STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
 
 
 def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
@@ -134,7 +135,7 @@ def controller_step(
     # setups have (paper §3.4.1): heading and yaw rate follow the vehicle's. It fades out at
     # standstill, where turning the base in place would only give false yaw cues.
     speed = math.hypot(vxb, vyb)
-    ts = min(1.0, speed / c[C.V_STAND])
+    ts = min(1.0, speed / c[C.V_LOW])
     fade = ts * ts * (3.0 - 2.0 * ts)
     yaw_dem = ref[REF.YAW_ACC] + fade * (c[C.YAW_KP] * (ref[REF.YAW] - psi_new) + c[C.YAW_KD] * (
         ref[REF.YAW_RATE] - r))
@@ -152,8 +153,8 @@ def controller_step(
         # near standstill the base has no lateral authority (no slip without motion): the
         # integrators then leak instead of winding up
         leak = 1.0
-        if speed < c[C.V_STAND]:
-            leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_STAND])
+        if speed < c[C.V_LOW]:
+            leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_LOW])
         ix = min(max(leak * cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
         iy = min(max(leak * cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
         iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
@@ -166,6 +167,19 @@ def controller_step(
     cs_new[CS.AX_DEM_PREV] = ax_dem
     cs_new[CS.AY_DEM_PREV] = ay_dem
     cs_new[CS.YAW_DEM_PREV] = yaw_dem
+
+    # ---- full scale: braking to a stop ends at standstill, it does not reverse the base;
+    # while the vehicle stands, the base is held (velocity feedback fading in below v_stop)
+    if c[C.FULL_SCALE] > 0.5:
+        vstop = c[C.V_STOP]
+        if ref[REF.SPEED] >= 0.0 and ax_cmd < 0.0 and vxb < vstop:
+            ax_cmd *= max(0.0, vxb) / vstop
+        elif ref[REF.SPEED] < 0.0 and ax_cmd > 0.0 and vxb > -vstop:
+            ax_cmd *= max(0.0, -vxb) / vstop
+        hold = 1.0 - abs(ref[REF.SPEED]) / vstop
+        if hold > 0.0:
+            ax_cmd -= STOP_HOLD_GAIN_1_S * hold * vxb
+            ay_cmd -= STOP_HOLD_GAIN_1_S * hold * vyb
 
     # ---- MC: force/moment demand, Newton wheel loads, equal-utilisation distribution
     m = c[C.MASS]

@@ -13,7 +13,8 @@ class REF(IntEnum):
     YAW_RATE = 2  # rad/s
     YAW_ACC = 3  # rad/s^2
     YAW = 4  # rad, vehicle heading relative to its start
-    N = 5
+    SPEED = 5  # m/s, vehicle speed (negative when reversing)
+    N = 6
 
 
 class CS(IntEnum):
@@ -99,4 +100,7 @@ class C(IntEnum):
     YAW_KP = 48  # 1/s^2, yaw-orientation feedback (all setups, paper §3.4.1)
     YAW_KD = 49  # 1/s
     RR_COEF = 50  # m, rolling-resistance lever R0 * QSY1 (feed-forward M = c * Fz)
-    N = 51
+    FULL_SCALE = 51  # 1: the WMDS drives the maneuver at full scale (washout off)
+    V_STOP = 52  # m/s, full scale: braking fades out below this forward speed
+    V_LOW = 53  # m/s, below: yaw-orientation feedback and prediction fade, PI leaks
+    N = 54

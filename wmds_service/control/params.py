@@ -84,7 +84,8 @@ class MotionControl:
     cornering_stiffness_n_rad: float = 67000.0
     cornering_stiffness_scale: float = 1.0
     friction_limit: float = 0.9
-    standstill_speed_m_s: float = 2.0
+    standstill_speed_m_s: float = 0.3
+    low_speed_m_s: float = 2.0
     hold_force_n: float = 200.0
     allocation_iterations: int = 30
     root_tolerance_rad: float = 1e-12
@@ -93,6 +94,7 @@ class MotionControl:
     state_source: int = 0
     prediction_horizon_s: float = 0.15
     rolling_resistance_feedforward: int = 1
+    stop_speed_m_s: float = 0.3
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -136,7 +138,8 @@ def _validate(p: ControlParams) -> None:
     for key in ("tilt.max_rate_rad_s", "tilt.max_acc_rad_s2", "washout.tau_v_s",
                 "washout.tau_d_s", "mc.cornering_stiffness_n_rad", "mc.friction_limit",
                 "mc.standstill_speed_m_s", "mc.allocation_iterations",
-                "mc.root_tolerance_rad", "mc.discrete_step_rad", "mc.cornering_stiffness_scale"):
+                "mc.root_tolerance_rad", "mc.discrete_step_rad", "mc.cornering_stiffness_scale",
+                "mc.stop_speed_m_s", "mc.low_speed_m_s"):
         sec, name = key.split(".")
         if getattr(getattr(p, sec), name) <= 0:
             raise ParameterError(key, "must be > 0")
@@ -210,6 +213,8 @@ def build_control_vector(
     c[C.T_PRED] = control.mc.prediction_horizon_s
     c[C.YAW_KP] = control.yaw.orientation_kp_1_s2
     c[C.YAW_KD] = control.yaw.orientation_kd_1_s
+    c[C.V_STOP] = control.mc.stop_speed_m_s
+    c[C.V_LOW] = control.mc.low_speed_m_s
     tire = load_plant_tire(plant)
     c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
                     else 0.0)
