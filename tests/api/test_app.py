@@ -450,13 +450,15 @@ def test_cancel_running_job_frees_the_slot_for_the_next(make_client, h: SimpleNa
 
     hub = service.hub
     with client.websocket_connect(f"/v1/jobs/{job['id']}/stream?rate_hz=0") as ws:
-        ws.receive_json()
+        first = ws.receive_json()
         h.wait_until(lambda: hub.subscriber_count(job["id"]) == 1, 10, "one subscriber")
     # the client went away: noticed, and its subscription dropped
     h.wait_until(lambda: hub.subscriber_count(job["id"]) == 0, 10, "the disconnect")
     with client.websocket_connect(f"/v1/jobs/{job['id']}/stream?rate_hz=0") as ws:
+        late = ws.receive_json()  # a late subscriber gets frames from then on
         response = client.delete(f"/v1/jobs/{job['id']}")
         _, end = read_ws(ws)
+    assert late["seq"] > first["seq"]
     assert response.status_code == 200
     assert response.json()["status"] == "cancelled"
     assert end["status"] == "cancelled"

@@ -30,10 +30,13 @@ def server(server_factory):  # type: ignore[no-untyped-def]
     return server_factory(WMDS_MAX_WORKERS="1")
 
 
-async def read_stream(url: str, **connect: object) -> tuple[list[dict], dict]:
-    """Frames and end message of one WebSocket subscription."""
+async def read_stream(url: str, connected: asyncio.Event | None = None) -> tuple[list[dict], dict]:
+    """Frames and end message of one WebSocket subscription; ``connected`` is set once the
+    server accepted it."""
     frames = []
-    async with websockets.connect(url, open_timeout=10, **connect) as ws:
+    async with websockets.connect(url, open_timeout=10) as ws:
+        if connected is not None:
+            connected.set()
         async for raw in ws:
             message = json.loads(raw)
             if message["type"] == "end":
@@ -106,8 +109,11 @@ def test_fan_out_with_never_reading_subscriber_and_cancel(server, h: SimpleNames
         await asyncio.get_running_loop().sock_connect(sock, ("127.0.0.1", server.port))
         # max_queue=1: the client library stops reading the socket after one message
         lazy = await websockets.connect(url, sock=sock, max_queue=1, open_timeout=10)
-        readers = [asyncio.create_task(read_stream(url)) for _ in range(N_READERS)]
-        await asyncio.sleep(1.0)  # all subscribed while the target is still queued
+        connected = [asyncio.Event() for _ in range(N_READERS)]
+        readers = [asyncio.create_task(read_stream(url, c)) for c in connected]
+        await asyncio.wait_for(asyncio.gather(*(c.wait() for c in connected)), 30)
+        await asyncio.sleep(0.5)  # accepted; the server subscribes right after accepting
+        # all subscribed while the target is still queued behind the blocker
         assert http.get(f"/v1/jobs/{target['id']}").json()["status"] == "queued"
 
         # cancel the running blocker: its worker dies, the target gets the slot
