@@ -5,7 +5,7 @@ curvature, as a function of the distance reversed ``u``, is a full sine period,
 ``kappa(u) = -kappa_max * sin(2 pi u / U)``: first steered to the right (the rear swings
 toward the kerb), then to the left, ending parallel to the road ``lateral_offset_m`` to
 the right of where it stopped. ``kappa_max`` is solved so that the end point lies exactly at
-that offset; with the defaults (10 m reversed, 2.7 m to the right) it is 0.17 1/m, a 5.9 m
+that offset; with the defaults (10 m reversed, 2.7 m to the right) it is 0.175 1/m, a 5.7 m
 turning radius, close to a passenger car's smallest. Curvature follows the sign convention
 of :mod:`.path_reference` (``dtheta/ds`` along the signed distance ``s`` on the vehicle's
 x axis, left positive), so while reversing (``s`` decreasing) a negative curvature turns the
@@ -52,7 +52,9 @@ class ReverseParkScript:
     min_wait_s : float
         Standstill at the stop before SUMO's traffic is checked (s).
     prep_s : float
-        From the decision to reverse to the first movement (s).
+        From the decision to reverse to the first movement (s): the driver engages
+        reverse and looks back. At 1.5 s (6 speed-filter sigmas) no reversing speed leaks
+        to before the decision.
     clear_behind_m : float
         No other vehicle may be this close behind on the ego's lane (m).
     """
@@ -62,7 +64,7 @@ class ReverseParkScript:
     max_speed_m_s: float = 1.0
     accel_m_s2: float = 0.5
     min_wait_s: float = 2.0
-    prep_s: float = 1.0
+    prep_s: float = 1.5
     clear_behind_m: float = 60.0
 
     def kappa_max(self) -> float:
@@ -103,6 +105,14 @@ class ReverseParkScript:
         px = x_stop_m - back * c + right * s
         py = y_stop_m - back * s - right * c
         pts = np.column_stack((px, py))[::-1]  # in the car's forward direction
+        path = smooth_path(pts, sigma_m=_PATH_SIGMA_M, anchor="last")
+        # the smoothing tilts the heading at the stop a little (about 2.5 mrad): turn the
+        # polyline about the stop point so that the car does not yaw at standstill
+        miss = float(path.evaluate(np.array([path.length_m])).theta_rad[0]) - theta_stop_rad
+        cm, sm = math.cos(-miss), math.sin(-miss)
+        rel = pts - pts[-1]
+        pts = pts[-1] + np.column_stack((cm * rel[:, 0] - sm * rel[:, 1],
+                                         sm * rel[:, 0] + cm * rel[:, 1]))
         path = smooth_path(pts, sigma_m=_PATH_SIGMA_M, anchor="last")
         return path, path.length_m
 

@@ -27,6 +27,7 @@ from wmds_service.scenarios.base import ScenarioError
 #: Directory that contains the ``wmds_service`` package (put on the child's PYTHONPATH).
 _PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 WORKER_TIMEOUT_S = 600.0
+_LABELS = {"sumo": "SUMO", "highway-env": "highway-env"}
 
 
 def run_in_worker(source: str, name: str, seed: int, options: dict[str, str],
@@ -73,15 +74,16 @@ def run_in_worker(source: str, name: str, seed: int, options: dict[str, str],
                                   timeout=timeout_s, check=False)
         except subprocess.TimeoutExpired as exc:
             raise ScenarioError(
-                f"scenario '{name}': {source} simulation did not finish within "
-                f"{timeout_s:.0f} s"
+                f"scenario '{name}': {_LABELS.get(source, source)} simulation did not "
+                f"finish within {timeout_s:.0f} s"
             ) from exc
+        label = _LABELS.get(source, source)
         if err.exists():
-            raise ScenarioError(f"scenario '{name}': {source} failed: {err.read_text().strip()}")
+            raise ScenarioError(f"scenario '{name}': {label} failed: {err.read_text().strip()}")
         if proc.returncode != 0 or not out.exists():
             tail = "\n".join(proc.stderr.strip().splitlines()[-8:])
             raise ScenarioError(
-                f"scenario '{name}': {source} worker process exited with status "
+                f"scenario '{name}': {label} worker process exited with status "
                 f"{proc.returncode}: {tail}"
             )
         with np.load(out, allow_pickle=False) as data:

@@ -70,6 +70,9 @@ FloatArray = NDArray[np.float64]
 DEFAULT_PATH_SIGMA_M = 2.0
 #: Gaussian standard deviation of the speed smoothing (s).
 DEFAULT_SPEED_SIGMA_S = 0.25
+#: The speed kernel is cut at this many standard deviations: at 4 the cut derivative
+#: kernel under-reads a constant acceleration by 0.1 %, at 6 by less than 1e-7.
+SPEED_KERNEL_TRUNCATE = 6.0
 #: Grid spacing on which the smoothed path is tabulated before spline interpolation (m).
 PATH_GRID_M = 0.05
 #: Vertices closer than this are merged before headings are formed (m).
@@ -329,11 +332,13 @@ def smooth_speed_profile(t_src_s: ArrayLike, v_src_m_s: ArrayLike, *, t0_s: floa
         raise ValueError("speed trace time stamps must be strictly increasing")
     n = int(round(duration_s / dt_s)) + 1
     sig = sigma_s / dt_s
-    pad = int(math.ceil(4.0 * sig)) + 1
+    pad = int(math.ceil(SPEED_KERNEL_TRUNCATE * sig)) + 1
     k = np.arange(-pad, n + pad, dtype=np.float64)
     v_fine = np.interp(t0_s + k * dt_s, t_src, v_src)
-    v_smooth = gaussian_filter1d(v_fine, sig, order=0, mode="nearest", truncate=4.0)
-    a_smooth = gaussian_filter1d(v_fine, sig, order=1, mode="nearest", truncate=4.0) / dt_s
+    v_smooth = gaussian_filter1d(v_fine, sig, order=0, mode="nearest",
+                                 truncate=SPEED_KERNEL_TRUNCATE)
+    a_smooth = gaussian_filter1d(v_fine, sig, order=1, mode="nearest",
+                                 truncate=SPEED_KERNEL_TRUNCATE) / dt_s
     v = v_smooth[pad:pad + n]
     a = a_smooth[pad:pad + n]
     # trapezoidal integral of the smoothed speed

@@ -251,7 +251,7 @@ def record_ego(name: str, seed: int, build_dir: Path, *, traffic: bool = True
                 errors = [ln for ln in log.read_text().splitlines() if ln.startswith("Error")]
                 if errors:
                     text += " | " + " | ".join(errors)
-            raise RuntimeError(f"SUMO: {text}") from exc
+            raise RuntimeError(text) from exc
     return rec
 
 

@@ -54,6 +54,7 @@ from wmds_service.errors import InputError
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios.path_reference import (
     DEFAULT_SPEED_SIGMA_S,
+    SPEED_KERNEL_TRUNCATE,
     polyline_arc_length,
     reference_from_path,
 )
@@ -318,12 +319,13 @@ def _reference_from_accel(path: Path, cols: dict[str, FloatArray], dt_s: float,
     n = int(round((t[-1] - t[0]) / dt_s)) + 1
     tg = t[0] + dt_s * np.arange(n)
     sig = DEFAULT_SPEED_SIGMA_S / dt_s
-    pad = int(math.ceil(4.0 * sig)) + 1
+    pad = int(math.ceil(SPEED_KERNEL_TRUNCATE * sig)) + 1
     tp = t[0] + dt_s * np.arange(-pad, n + pad)
 
     def smooth(vals: FloatArray, order: int = 0) -> FloatArray:
         fine = np.interp(tp, t, vals)
-        out = gaussian_filter1d(fine, sig, order=order, mode="nearest", truncate=4.0)
+        out = gaussian_filter1d(fine, sig, order=order, mode="nearest",
+                                truncate=SPEED_KERNEL_TRUNCATE)
         return out[pad:pad + n] / dt_s ** order
 
     ax = smooth(cols["ax_m_s2"])
