@@ -109,12 +109,6 @@ def test_at_rest_no_nan_and_settles(
     assert np.abs(xs[5000:, X.YAW_RATE]).max() < 1e-4
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="initial_state() is not a static equilibrium: the .tir's ply steer / conicity "
-    "(PHY1, PVY1; VXLOW = 0) gives Fy = 47 N per tire at alpha' = 0 even at standstill, so the "
-    "base creeps sideways (peak 3.0 mm/s) until the tread deflection reaches 0.71 mrad",
-)
 def test_at_rest_stays_at_rest(
     vectors: tuple[np.ndarray, np.ndarray], params: PlantParams
 ) -> None:
@@ -205,7 +199,8 @@ def circle(
     # direction perpendicular to (x_i, y_i - R), computed here by hand
     steer = np.array([math.atan2(wx, radius - wy) for wx, wy in WHEEL_XY])
     x0 = initial_state(params, speed_m_s=v, yaw_rate_rad_s=yaw_rate)
-    np.testing.assert_allclose(x0[X.DELTA:X.DELTA + 3], steer, atol=1e-12)
+    # initial_state steers along the wheel velocity less the ply-steer free-rolling slip
+    np.testing.assert_allclose(x0[X.DELTA:X.DELTA + 3], steer, atol=2e-3)
     # P speed controller on 50 ms chunks (hub torque ~11 N m holds 10 m/s)
     chunk, n_chunks = 50, 240
     xs_all, ys_all = [x0[None, :]], []

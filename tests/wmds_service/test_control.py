@@ -76,8 +76,9 @@ def _allocate(
     fx: float, fy: float, mz: float, fz: np.ndarray, iterations: int = 30, mu: float = NO_CAP
 ) -> tuple[float, np.ndarray]:
     f = np.empty(6)
+    weights = np.zeros(3)  # reweighting state: cold start
     util = distribute_forces(fx, fy, mz, np.asarray(fz, dtype=np.float64), WX, WY,
-                             iterations, mu, f)
+                             iterations, mu, f, weights)
     return float(util), f.reshape(3, 2)
 
 
@@ -170,13 +171,6 @@ def test_allocation_residual_translation_and_moderate_yaw() -> None:
     assert worst < 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="distribute_forces solves its 3x3 weighted normal equations by Cramer's rule with "
-    "weight ratios down to MIN_WEIGHT_RATIO = 1e-6 and no refinement: for yaw-dominated "
-    "demands (one wheel near the instantaneous centre) the residual of force/moment reaches "
-    "~1e-6 N (|mz| <= 0.1 |F| R stays at ~4e-12 N)",
-)
 def test_allocation_residual_large_yaw() -> None:
     worst = 0.0
     for _, _, fx, fy, mz, fz in _random_demands(1000, seed=2, yaw_ratio=(0.1, 1.5)):
@@ -198,14 +192,8 @@ def test_allocation_equal_utilisation_translation_and_small_yaw() -> None:
     assert worst < 1e-6
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the Lawson reweighting in distribute_forces converges linearly: with the default "
-    "mc.allocation_iterations = 30 the utilisations at |mz| = 1-5 % of |F| R, where equal "
-    "utilisation is reachable (1000 iterations give 1e-15), still differ by 2e-6 on these "
-    "demands and by up to 2e-4 over 20 000 random ones",
-)
 def test_allocation_equal_utilisation_moderate_yaw(control: ControlParams) -> None:
+    """|mz| = 1-5 % of |F| R_c: wherever equal utilisation is reachable, it is reached."""
     iterations = control.mc.allocation_iterations
     spread = 0.0
     for _, _, fx, fy, mz, fz in _random_demands(500, seed=5, yaw_ratio=(0.01, 0.05)):
@@ -218,6 +206,20 @@ def test_allocation_equal_utilisation_moderate_yaw(control: ControlParams) -> No
         spread = max(spread, float(np.ptp(u) / u.max()))
     print(f"equal utilisation (|mz| = 1-5 % |F| R, {iterations} iterations): spread {spread:.2e}")
     assert spread < 1e-6
+
+
+def test_allocation_warm_start_matches_cold_start() -> None:
+    """The closed loop warm-starts the reweighting from the previous step: same answer."""
+    worst = 0.0
+    demands = _random_demands(200, seed=7, yaw_ratio=(0.0, 0.05))
+    weights = np.zeros(3)
+    for _, _, fx, fy, mz, fz in demands:
+        f_warm = np.empty(6)
+        distribute_forces(fx, fy, mz, fz, WX, WY, 30, NO_CAP, f_warm, weights)
+        _, f_cold = _allocate(fx, fy, mz, fz)
+        worst = max(worst, float(np.abs(f_warm.reshape(3, 2) - f_cold).max()))
+    print(f"allocation warm vs cold start: max |dF| {worst:.2e} N")
+    assert worst < 1e-6
 
 
 def test_allocation_minmax_matches_slsqp_where_equal_is_not_optimal() -> None:
@@ -236,8 +238,10 @@ def test_allocation_minmax_matches_slsqp_where_equal_is_not_optimal() -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="with the default 30 iterations the min-max allocation is not converged for some "
-    "yaw-dominated demands: max utilisation up to ~1e-3 (relative) above the SLSQP optimum",
+    reason="where no equal-utilisation point exists (a wheel near the instantaneous centre "
+    "stays below the others) the Newton polish does not apply and the kept Lawson iterate "
+    "after the default 30 iterations is not converged near that boundary (spread 3-5 %): max "
+    "utilisation up to 1.0e-3 (relative) above the SLSQP optimum; 1000 iterations: 2e-7",
 )
 def test_allocation_minmax_not_above_slsqp_on_random_demands() -> None:
     worst = 0.0
@@ -336,14 +340,6 @@ def test_dynamic_mc_slip_angle_is_the_eq4_root(control: ControlParams) -> None:
           f"{worst_disc:.2e} rad (step {step})")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solve_slip_angle: when a Newton iterate hits the root (residual exactly 0.0, or "
-    "a step below one ulp) the bracket update sets lo = a, the next Newton point a_new == a "
-    "fails the safeguard 'a_new <= lo' and the search falls back to ~30 bisection steps from "
-    "the bracket midpoint; it returns within tol (1e-12 rad) but not at the root: 16 of 185 "
-    "cases leave |c alpha - |F| sin(phi - alpha)| up to 6e-8 N",
-)
 def test_dynamic_mc_slip_angle_residual(control: ControlParams) -> None:
     worst = 0.0
     for f_mag, phi in _eq4_cases():
@@ -465,20 +461,25 @@ def _pulse_reference(duration_s: float) -> ReferenceMotion:
     )
 
 
-_WASHOUT_OLC = pytest.mark.xfail(
+_WASHOUT_DYNOLC = pytest.mark.xfail(
     strict=True,
-    reason="open loop the base stalls 2.5-4.7 m from the origin: MC has no rolling-resistance "
-    "feed-forward (eq. 1: M = F r), so the base stops where the washout force m d / tau_d^2 "
-    "falls below the tires' 3 x 45 N (d = 25 s^2 x 135 N / 1200 kg = 2.8 m); in dynOLC the "
-    "standstill hold (per-wheel demand ~75 N < mc.hold_force_n = 200 N) also freezes "
-    "misaligned steer angles (4.7 m, yaw drifts -0.4 rad)",
+    reason="dynOLC: x returns, but the lateral offset grows from 0.25 m (4 s) to 2.9 m (28 s): "
+    "open loop the lateral washout demand (~0.12 m/s^2) is not produced while the base "
+    "crawls at <= 1 m/s, and the yaw-orientation feedback is faded out below "
+    "mc.low_speed_m_s = 2 m/s; final 3.2 m of the 12.1 m peak (27 %)",
+)
+_WASHOUT_KINOLC = pytest.mark.xfail(
+    strict=True,
+    reason="kinOLC: from ~8 s the base wanders at 0.3-0.5 m/s with its yaw swinging +-0.6 rad "
+    "(reference yaw 0, yaw feedback faded below 2 m/s) and wheel 2's steer demand winds up "
+    "from 1.7 to 14 rad (two full turns) in 20 s; final 6.0 m of the 12.1 m peak (50 %)",
 )
 
 
 @pytest.mark.parametrize(
     "setup",
-    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_OLC),
-     pytest.param("kinOLC", marks=_WASHOUT_OLC)],
+    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC),
+     pytest.param("kinOLC", marks=_WASHOUT_KINOLC)],
 )
 def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
@@ -498,19 +499,7 @@ def _paper_control() -> ControlParams:
     return load_control_params(overrides={"tilt.enabled": 0, "washout.enabled": 0})
 
 
-_TJ_KINOLC = pytest.mark.xfail(
-    strict=True,
-    reason="kinOLC never stops at the T-junction (min speed ~1.4 m/s): the kinematic "
-    "predicted-motion steer (mc.prediction_horizon_s = 0.15) uses v + tau a_cmd, which under "
-    "4 m/s^2 braking shrinks vx by 0.6 m/s but keeps the uncommanded lateral drift vy, so the "
-    "wheels steer past the velocity heading, the slip pushes the drift further (positive "
-    "feedback) and the steer demand runs from 0.04 to 2.9 rad while the base still rolls at "
-    "1.5 m/s (|ay| ~ 7 m/s^2); with the horizon at 0 the base stops (3e-4 m/s)",
-)
-
-
-@pytest.mark.parametrize(
-    "setup", ["dynOLC", "kinCLC", "dynCLC", pytest.param("kinOLC", marks=_TJ_KINOLC)])
+@pytest.mark.parametrize("setup", ["kinOLC", "dynOLC", "kinCLC", "dynCLC"])
 def test_tjunction_runs_through_standstill(plant: PlantParams, setup: str) -> None:
     ref = build_paper_reference("tjunction", plant.solver.dt_s)
     result = simulate(ref, SETUPS[setup], plant, _paper_control())
