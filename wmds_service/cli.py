@@ -7,7 +7,7 @@
     wmds reproduce --out DIR
     wmds sweep ...            (see ``wmds sweep -h``)
     wmds bench [--json]
-    wmds serve [--host H] [--port P] [--data-dir D] [--insecure]
+    wmds serve [--host H] [--port P] [--data-dir D] [--insecure]   (added by api.entry)
 """
 
 from __future__ import annotations
@@ -120,7 +120,9 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(with_subparsers: bool = False) -> Any:
+    """The ``wmds`` parser; with ``with_subparsers`` also the subparser group (for ``api``
+    to add ``serve``)."""
     p = argparse.ArgumentParser(prog="wmds", description="WMDS simulation toolchain")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -144,23 +146,32 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("params", help="list overridable parameter keys").set_defaults(
         func=_cmd_params)
 
-    for extra in ("reproduce", "sweep", "bench", "serve", "scenarios_report", "tune"):
+    for extra in ("reproduce", "sweep", "bench", "scenarios_report"):
         try:
             module = __import__(f"wmds_service.cli_{extra}", fromlist=["register"])
-        except ImportError:
+        except ModuleNotFoundError as exc:
+            if exc.name != f"wmds_service.cli_{extra}":
+                raise
             continue
         module.register(sub)
+    if with_subparsers:
+        return p, sub
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen subcommand; bad input exits with 2."""
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"wmds: error: {exc}", file=sys.stderr)
         return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The CLI without ``serve`` (the ``wmds`` console script is ``api.entry:main``)."""
+    return dispatch(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ class SweepJob:
     duration_s: float | None = None
     out_dir: str | None = None  # where to write this run's metrics.json (None: nowhere)
     keep_signals: int = 0  # >0: return ref/sim signals decimated by this factor (reports)
+    plots: bool = False  # also write the run's PNG plots into out_dir
 
 
 def expand_grid(
@@ -88,6 +89,10 @@ def run_one(job: SweepJob) -> dict[str, Any]:
     if job.out_dir is not None:
         out = Path(job.out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        if job.plots:
+            from wmds_service.outputs import write_plots
+
+            write_plots(result, out)
         write_metrics(metrics, out)
     row["metrics"] = metrics
     if job.keep_signals > 0:
