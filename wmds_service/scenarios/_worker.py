@@ -19,6 +19,7 @@ import sys
 import tempfile
 import traceback
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -113,7 +114,8 @@ def _main(argv: list[str]) -> int:
         out.with_suffix(".error").write_text(text)
         return 3
     tmp = out.with_name(out.stem + ".partial.npz")
-    np.savez(tmp, **record)
+    arrays: dict[str, Any] = dict(record)
+    np.savez(tmp, **arrays)
     tmp.replace(out)
     return 0
 

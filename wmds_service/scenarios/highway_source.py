@@ -39,6 +39,7 @@ import math
 import os
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -354,7 +355,7 @@ def record_ego(name: str, seed: int) -> dict[str, np.ndarray]:
                   "duration": spec.duration_s + 10.0, **spec.config}
         env = gymnasium.make(spec.env_id, render_mode=None, config=config)
         env.reset(seed=int(seed))
-    u = env.unwrapped
+    u: Any = env.unwrapped  # highway-env's AbstractEnv (untyped)
     road = u.road
     if spec.priority_ring:
         road = RegulatedRoad(network=road.network, vehicles=road.vehicles,
@@ -412,7 +413,7 @@ def record_ego(name: str, seed: int) -> dict[str, np.ndarray]:
     return {
         "t_s": arr[:, 0], "speed_m_s": arr[:, 1], "odometer_m": arr[:, 2],
         "x_m": arr[:, 3], "y_m": arr[:, 4], "n_near": arr[:, 5], "yielding": arr[:, 6],
-        "path_xy": _mirror(route_env), "s0_m": np.float64(s0),
+        "path_xy": _mirror(route_env), "s0_m": np.asarray(s0),
     }
 
 

@@ -324,7 +324,7 @@ def _simulate(traci, spec: SumoScenario, traffic: bool  # noqa: ANN001 - libsumo
         "s_front_m": s_front, "speed_m_s": arr[:, 4], "accel_m_s2": arr[:, 5],
         "x_m": arr[:, 6], "y_m": arr[:, 7], "angle_deg": arr[:, 8], "n_near": arr[:, 9],
         "path_xy": path_xy, "lanes": np.array(lanes_seen), "lane_index": lane_idx,
-        "ego_length_m": np.float64(length), "t_reverse_s": np.float64(t_rev),
+        "ego_length_m": np.asarray(length), "t_reverse_s": np.asarray(t_rev),
     }
 
 
@@ -420,11 +420,11 @@ def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) ->
     t = rec["t_s"]
     half = 0.5 * float(rec["ego_length_m"])
     s0 = float(rec["s_front_m"][0]) - half
-    common = {"name": spec.name, "source": "sumo", "description": spec.description,
-              "dt_s": dt_s}
     if spec.reverse_park is None:
         return reference_from_path(rec["path_xy"], t, rec["speed_m_s"], s0_m=s0,
-                                   t0_s=float(t[0]), duration_s=spec.duration_s, **common)
+                                   t0_s=float(t[0]), duration_s=spec.duration_s,
+                                   dt_s=dt_s, name=spec.name, source="sumo",
+                                   description=spec.description)
     # forward part from SUMO up to the decision, then the scripted reversing
     script = spec.reverse_park
     t_rev = float(rec["t_reverse_s"])
@@ -445,7 +445,8 @@ def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) ->
                                           float(at_stop.theta_rad[0]))
     fwd = motion_along_path(fwd_path, prof.sliced(0, i_switch))
     rev = motion_along_path(rev_path, prof.sliced(i_switch, s_shift_m=s_rev_at_stop - s_stop))
-    return to_reference(concatenate_motions([fwd, rev]), prof.t_s, **common)
+    return to_reference(concatenate_motions([fwd, rev]), prof.t_s, name=spec.name,
+                        source="sumo", description=spec.description, dt_s=dt_s)
 
 
 def _spec(name: str) -> SumoScenario:
