@@ -127,6 +127,27 @@ def prepare_job(
                      workspace_limit_m=float(limit) if limit is not None else None)
 
 
+def prepare_trajectory_job(
+    path: Path, setup: str, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> tuple[JobConfig, ReferenceMotion]:
+    """A job on an uploaded trajectory file (CSV or MCAP): cueing on by default, as for
+    traffic scenarios. Bad files raise :class:`InputError` naming the file and line."""
+    from wmds_service.scenarios import load_trajectory
+
+    base = prepare_job("standstill", setup, duration_s, {
+        "tilt.enabled": 1, "washout.enabled": 1, **dict(params or {})})
+    ref = load_trajectory(Path(path), base.plant.solver.dt_s)
+    if duration_s is not None and duration_s < ref.duration_s:
+        ref = ref.truncated(duration_s)
+    info = ScenarioInfo(name=ref.name, source="file", description=ref.description,
+                        duration_s=ref.duration_s, cueing_on_by_default=True)
+    job = JobConfig(scenario=info, setup_name=setup, plant=base.plant, control=base.control,
+                    duration_s=duration_s, overrides=dict(params or {}),
+                    workspace_limit_m=base.workspace_limit_m)
+    return job, ref
+
+
 def validate_job(
     scenario: str, setup: str, duration_s: float | None = None,
     params: Mapping[str, Any] | None = None,
