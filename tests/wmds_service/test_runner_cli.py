@@ -1,0 +1,178 @@
+"""The runner, its artifacts and the CLI: schema, MCAP content, bad input, sweeps, reproduce."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from wmds_service.cli import main as cli_main
+from wmds_service.errors import InputError
+from wmds_service.runner import parameter_keys, prepare_job, run_to_directory, validate_job
+
+ERROR_KEYS = {"unit", "mean", "rms", "p50_abs", "p95_abs", "p99_abs", "max_abs",
+              "drift_per_min", "latency_ms"}
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, list[dict]]:
+    out = tmp_path_factory.mktemp("run")
+    frames: list[dict] = []
+    metrics = run_to_directory("horizontal8", "dynCLC", out, duration_s=2.0,
+                               on_sample=frames.append, sample_every=20)
+    return out, metrics, frames
+
+
+def test_metrics_schema(short_run: tuple[Path, dict, list[dict]]) -> None:
+    out, metrics, _ = short_run
+    on_disk = json.loads((out / "metrics.json").read_text())
+    assert on_disk == metrics
+    assert metrics["scenario"] == "horizontal8"
+    assert metrics["setup"] == "dynCLC"
+    assert metrics["duration_s"] == pytest.approx(2.0)
+    assert metrics["dt_s"] == 0.001
+    assert metrics["finite"] is True
+    for axis in ("ax", "ay", "yaw_acc"):
+        assert set(metrics["errors"][axis]) == ERROR_KEYS
+    e = metrics["errors"]["ay"]
+    assert e["p50_abs"] <= e["p95_abs"] <= e["p99_abs"] <= e["max_abs"]
+    assert e["rms"] >= abs(e["mean"])
+    assert set(metrics["reference"]) == {"ax_max_abs", "ay_max_abs", "yaw_acc_max_abs",
+                                         "jerk_p99_abs"}
+    assert set(metrics["workspace"]) >= {"max_distance_m", "bbox_m", "hull_area_m2",
+                                         "path_length_m", "max_tilt_rad"}
+    assert set(metrics["actuators"]) >= {
+        "friction_utilization_max", "friction_utilization_p95", "drive_torque_peak_nm",
+        "steer_rate_peak_rad_s", "power_peak_w", "energy_j"}
+    # 2 s at 12.2 m/s: the WMDS drives the maneuver at full scale (washout off)
+    assert metrics["workspace"]["path_length_m"] == pytest.approx(2.0 * 12.2, rel=0.02)
+    for name in ("error_cdf.png", "timeseries.png", "workspace.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_mcap_holds_every_sample(short_run: tuple[Path, dict, list[dict]]) -> None:
+    out, _, _ = short_run
+    counts: dict[str, int] = {}
+    last: dict[str, dict] = {}
+    with (out / "run.mcap").open("rb") as fh:
+        reader = make_reader(fh)
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema"
+            assert channel.message_encoding == "json"
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            last[channel.topic] = json.loads(message.data)
+    assert set(counts) == {"/reference", "/wmds/accel", "/wmds/state", "/wmds/imu",
+                           "/wmds/wheels", "/control"}
+    assert set(counts.values()) == {2000}  # full rate, 1 ms, 2 s
+    assert last["/reference"]["t"] == pytest.approx(1.999)
+    assert last["/reference"]["speed"] == pytest.approx(12.2)
+
+
+def test_live_frames(short_run: tuple[Path, dict, list[dict]]) -> None:
+    _, _, frames = short_run
+    assert len(frames) == 100  # every 20 steps of 2000
+    assert [f["seq"] for f in frames] == list(range(100))
+    assert frames[1]["t"] - frames[0]["t"] == pytest.approx(0.02)
+    keys = {"seq", "t", "ax_ref", "ay_ref", "yaw_acc_ref", "ax", "ay", "yaw_acc", "x", "y",
+            "psi", "roll_tilt", "pitch_tilt"}
+    assert all(set(f) == keys and all(math.isfinite(v) for v in f.values()) for f in frames)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field", "choice"),
+    [
+        ({"scenario": "nope"}, "scenario", "horizontal8"),
+        ({"setup": "fastCLC"}, "setup", "dynCLC"),
+        ({"params": {"tire.bogus": 1.0}}, "params.tire.bogus", "tire.friction_scale"),
+        ({"params": {"tire.friction_scale": float("nan")}}, "params.tire.friction_scale", None),
+        ({"params": {"drive_motor.gear_ratio": -1.0}}, "params.drive_motor.gear_ratio", None),
+        ({"duration_s": 0.0}, "duration_s", None),
+        ({"duration_s": float("inf")}, "duration_s", None),
+    ],
+)
+def test_bad_input_names_the_field(kwargs: dict, field: str, choice: str | None) -> None:
+    args = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": None, "params": {}}
+    args.update(kwargs)
+    with pytest.raises(InputError) as err:
+        validate_job(args["scenario"], args["setup"], args["duration_s"], args["params"])
+    assert err.value.field == field
+    if choice is not None:
+        assert choice in err.value.choices
+
+
+def test_cli_bad_input_exit_code(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert cli_main(["run", "--scenario", "nope", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown scenario 'nope'" in err and "tjunction" in err
+    assert cli_main(["run", "--scenario", "tjunction", "--set", "pi.ki_ax_1_s=abc",
+                     "--out", str(tmp_path)]) == 2
+
+
+def test_paper_maneuvers_default_cueing_off_traffic_on() -> None:
+    job = prepare_job("horizontal8", "dynCLC")
+    assert (job.control.tilt.enabled, job.control.washout.enabled) == (0, 0)
+    job = prepare_job("horizontal8", "dynCLC", params={"washout.enabled": 1})
+    assert job.control.washout.enabled == 1
+    # the tire sweep changes the plant tire and the MC's c_alpha together (paper §4.3)
+    job = prepare_job("horizontal8", "dynCLC", params={"tire.cornering_stiffness_scale": 0.6})
+    assert job.control.mc.cornering_stiffness_scale == 0.6
+    assert "workspace.limit_m" in parameter_keys()
+
+
+def test_workspace_limit_flags_exceedance(tmp_path: Path) -> None:
+    m = run_to_directory("horizontal8", "dynCLC", tmp_path, duration_s=3.0,
+                         params={"workspace.limit_m": 10.0})
+    assert m["workspace"]["limit_m"] == 10.0
+    assert m["workspace"]["exceeds_limit"] is (m["workspace"]["max_distance_m"] > 10.0)
+    assert m["workspace"]["exceeds_limit"] is True  # 3 s at 12.2 m/s leaves a 10 m hall
+
+
+def test_sweep_cli_writes_summary(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    proc = subprocess.run(
+        [sys.executable, "-m", "api.entry", "sweep", "--scenario", "horizontal8",
+         "--setup", "dynCLC,kinCLC", "--set", "tire.cornering_stiffness_scale=0.6,1",
+         "--duration", "1", "--workers", "2", "--out", str(out)],
+        capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads((out / "summary.json").read_text())
+    assert len(rows) == 4
+    assert {(r["setup"], r["param.tire.cornering_stiffness_scale"]) for r in rows} == {
+        ("dynCLC", 0.6), ("dynCLC", 1), ("kinCLC", 0.6), ("kinCLC", 1)}
+    assert all(r["error"] == "" and r["errors.ay.rms"] >= 0.0 for r in rows)
+    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["scenario", "setup", "param.tire.cornering_stiffness_scale"]
+    assert len(list((out / "runs").glob("*/*/metrics.json"))) == 4
+
+
+def test_reproduce_findings(tmp_path: Path) -> None:
+    """The full paper comparison: report structure, and the findings this model reproduces
+    (a regression guard: a change that flips one of them must say so)."""
+    from wmds_service.reproduce import reproduce
+
+    res = reproduce(tmp_path, workers=2, progress=False)
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert len(report["runs"]) == 3 * 4 + 3 * 4
+    c_alphas = sorted({r["cornering_stiffness_n_per_rad"] for r in report["runs"]})
+    assert c_alphas == pytest.approx([16000.0, 40000.0, 67000.0, 93800.0])
+    found = {f["id"]: f["reproduced"] for f in report["findings"]}
+    assert found == {
+        "closed_loop_beats_open_loop": True,
+        "dynamic_beats_kinematic_on_horizontal8": True,
+        "kinOLC_drifts_dynCLC_does_not": True,
+        "higher_dynamics_raise_errors": True,
+        "stiffer_tire_changes_little": True,
+        "40kN_works_closed_loop_not_open_loop": True,
+        "16kN_fails_even_closed_loop": False,  # see README: this model's dynCLC copes
+    }
+    assert "| horizontal8 | 67 | dynCLC |" in res["table"]
+    for fig in ("fig11_tjunction_cdf.png", "fig12_horizontal8_cdf.png",
+                "fig13_kin_vs_dyn_olc.png", "fig14_speed_cdf.png"):
+        assert (tmp_path / fig).stat().st_size > 10_000
+    assert np.isfinite([r["metrics"]["errors"]["ay"]["rms"] for r in report["runs"]]).all()
