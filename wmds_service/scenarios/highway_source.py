@@ -388,12 +388,7 @@ def record_ego(name: str, seed: int) -> dict[str, np.ndarray]:
     ego.setup(driver=spec.driver, route_env=route_env, s0=s0, limit_s=limit_s,
               limit_v=limit_v, dt=dt)
     road.vehicles[road.vehicles.index(old)] = ego
-    u.controlled_vehicles = [ego]
-    if hasattr(u, "vehicle"):
-        try:
-            u.vehicle = ego
-        except AttributeError:
-            pass
+    u.controlled_vehicles = [ego]  # the env's ``vehicle`` property reads this list
 
     n_steps = int(round((spec.duration_s + _PAD_S) / dt))
     spawn_every = int(round(spec.spawn_every_s / dt)) if spec.spawn_every_s > 0 else 0

@@ -138,13 +138,17 @@ def build_traffic_reference(name: str, dt_s: float = 0.001, seed: int = 0, *,
     Raises
     ------
     ScenarioError
-        Unknown name, bad ``dt_s``, or the simulator's failure message.
+        Unknown name, bad ``dt_s`` or ``seed``, or the simulator's failure message.
     """
     if name not in TRAFFIC_SCENARIOS:
         raise ScenarioError(f"unknown traffic scenario '{name}' "
                             f"(known: {', '.join(TRAFFIC_SCENARIOS)})")
     if not (isinstance(dt_s, int | float) and 0.0 < float(dt_s) <= 0.1):
         raise ScenarioError(f"scenario '{name}': dt_s must be in (0, 0.1] s, got {dt_s!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
+            0 <= int(seed) < 2**31):
+        raise ScenarioError(f"scenario '{name}': seed must be an integer in [0, 2^31), "
+                            f"got {seed!r}")
     root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     entry = root / "traffic-ref" / f"{_cache_key(name, dt_s, seed)}.npz"
     if use_cache and entry.is_file():

@@ -40,6 +40,9 @@ def test_unknown_name_and_bad_step_are_scenario_errors() -> None:
     with pytest.raises(ScenarioError, match=r"scenario 'sumo-u-turn': dt_s must be in "
                                             r"\(0, 0.1\] s, got -0.001"):
         build_traffic_reference("sumo-u-turn", dt_s=-0.001)
+    with pytest.raises(ScenarioError, match=r"scenario 'hwenv-u-turn': seed must be an "
+                                            r"integer in \[0, 2\^31\), got -1"):
+        build_traffic_reference("hwenv-u-turn", seed=-1)
 
 
 def test_reference_cache_is_written_and_read(tmp_path: Path) -> None:
