@@ -146,7 +146,7 @@ def build_parser(with_subparsers: bool = False) -> Any:
     sub.add_parser("params", help="list overridable parameter keys").set_defaults(
         func=_cmd_params)
 
-    for extra in ("reproduce", "sweep", "bench", "scenarios_report"):
+    for extra in ("reproduce", "sweep", "bench", "scenarios_report", "tune"):
         try:
             module = __import__(f"wmds_service.cli_{extra}", fromlist=["register"])
         except ModuleNotFoundError as exc:

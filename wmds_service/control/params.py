@@ -106,7 +106,7 @@ class PI:
     kp_yaw: float = 0.0
     ki_ax_1_s: float = 8.0
     ki_ay_1_s: float = 8.0
-    ki_yaw_1_s: float = 4.0
+    ki_yaw_1_s: float = 8.0
     integrator_limit_m_s2: float = 4.0
     integrator_limit_rad_s2: float = 2.0
 
