@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from wmds_service.errors import InputError
+from wmds_service.scenarios.base import ScenarioError
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
@@ -167,6 +168,9 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None)
     except InputError as exc:
         print(f"wmds: error: {exc}", file=sys.stderr)
         return 2
+    except ScenarioError as exc:  # e.g. SUMO failed on this scenario
+        print(f"wmds: error: {exc}", file=sys.stderr)
+        return 3
 
 
 def main(argv: Sequence[str] | None = None) -> int:

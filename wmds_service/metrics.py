@@ -12,7 +12,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from plant.layout import X, Y
 from wmds_service.control.layout import D
-from wmds_service.reference import ReferenceMotion
+from wmds_service.scenarios.path_reference import reference_quality
 from wmds_service.simulation import SimulationResult
 
 FloatArray = NDArray[np.float64]
@@ -52,18 +52,6 @@ def error_stats(ref: FloatArray, sim: FloatArray, t: FloatArray, unit: str) -> d
         "max_abs": float(ae.max()),
         "drift_per_min": slope * 60.0,
         "latency_ms": latency_ms(ref, sim, dt),
-    }
-
-
-def reference_quality(ref: ReferenceMotion) -> dict[str, float]:
-    """Peak accelerations and the 99th percentile of the 2-D jerk |d(ax, ay)/dt|."""
-    jx = np.gradient(ref.ax_m_s2, ref.dt_s)
-    jy = np.gradient(ref.ay_m_s2, ref.dt_s)
-    return {
-        "ax_max_abs": float(np.abs(ref.ax_m_s2).max()),
-        "ay_max_abs": float(np.abs(ref.ay_m_s2).max()),
-        "yaw_acc_max_abs": float(np.abs(ref.yaw_acc_rad_s2).max()),
-        "jerk_p99_abs": float(np.percentile(np.hypot(jx, jy), 99)),
     }
 
 

@@ -64,7 +64,7 @@ def build_reference(
     """Reference motion from acceleration knots (time, ramp length, change in m/s²) and a
     curvature profile ``curvature(s) -> (kappa [1/m], dkappa/ds [1/m²])``."""
     n = int(round(duration_s / dt_s)) + 1
-    t = np.arange(n) * dt_s
+    t: FloatArray = np.arange(n, dtype=np.float64) * dt_s
     ax, _ = _piecewise_smooth(t, accel_knots)
     # trapezoidal integration; clamp tiny negative speeds from round-off at the stop
     v = v0_m_s + np.concatenate(([0.0], np.cumsum(0.5 * (ax[1:] + ax[:-1]) * dt_s)))
