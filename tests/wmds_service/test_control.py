@@ -236,13 +236,6 @@ def test_allocation_minmax_matches_slsqp_where_equal_is_not_optimal() -> None:
     assert util == pytest.approx(ref, rel=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="where no equal-utilisation point exists (a wheel near the instantaneous centre "
-    "stays below the others) the Newton polish does not apply and the kept Lawson iterate "
-    "after the default 30 iterations is not converged near that boundary (spread 3-5 %): max "
-    "utilisation up to 1.0e-3 (relative) above the SLSQP optimum; 1000 iterations: 2e-7",
-)
 def test_allocation_minmax_not_above_slsqp_on_random_demands() -> None:
     worst = 0.0
     for _, _, fx, fy, mz, fz in _random_demands(60, seed=6, yaw_ratio=(0.1, 0.4)):

@@ -31,6 +31,7 @@ from plant._jit import kernel
 FloatArray = NDArray[np.float64]
 MIN_WEIGHT_RATIO = 1e-6
 NEWTON_ITERATIONS = 12
+FALLBACK_ITERATIONS = 4000
 
 
 @kernel
@@ -176,40 +177,16 @@ def _equal_utilisation_newton(
 
 
 @kernel
-def distribute_forces(
-    fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
-    iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
+def _reweight(
+    b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, c: FloatArray,
+    iterations: int, util: float, best: FloatArray, best_lam: FloatArray,
 ) -> float:
-    """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
-
-    Parameters
-    ----------
-    fz : (3,) wheel loads [N] (weights of the friction utilisation)
-    f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
-    weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
-    Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
-    """
-    b = np.empty(3)
-    b[0] = fx
-    b[1] = fy
-    b[2] = mz
+    """Lawson-type reweighting from weights ``c`` (updated): keeps in ``best``/``best_lam``
+    the iterate with the lowest max utilisation below ``util``; returns that utilisation."""
     lam = np.zeros(3)
     gmat = np.empty(9)
-    c = np.empty(3)
-    fzs = np.empty(3)
-    fz_floor = 1e-3 * (abs(fz[0]) + abs(fz[1]) + abs(fz[2])) + 1e-9
-    warm = weights[0] > 0.0 and weights[1] > 0.0 and weights[2] > 0.0
-    for i in range(3):
-        fzs[i] = fz[i] if fz[i] > fz_floor else fz_floor
-        c[i] = weights[i] if warm else fzs[i]
-    if abs(fx) + abs(fy) + abs(mz) < 1e-12:
-        for j in range(6):
-            f_out[j] = 0.0
-        return 0.0
-    best = np.empty(6)
-    best_lam = np.zeros(3)
-    util = np.inf
-    for _ in range(iterations + 1):
+    f = np.empty(6)
+    for _ in range(iterations):
         for j in range(9):
             gmat[j] = 0.0
         for i in range(3):
@@ -227,36 +204,79 @@ def distribute_forces(
         for i in range(3):
             px = lam[0] - wy[i] * lam[2]
             py = lam[1] + wx[i] * lam[2]
-            f_out[2 * i] = c[i] * px
-            f_out[2 * i + 1] = c[i] * py
-            mu = c[i] * math.sqrt(px * px + py * py) / fzs[i]
+            f[2 * i] = c[i] * px
+            f[2 * i + 1] = c[i] * py
+            n = math.sqrt(px * px + py * py)
+            mu = c[i] * n / fzs[i]
             if mu > it_util:
                 it_util = mu
-            n = math.sqrt(px * px + py * py)
             c[i] = fzs[i] / n if n > 1e-12 else c[i] * 1e3
         if it_util < util:
             util = it_util
             for j in range(6):
-                best[j] = f_out[j]
+                best[j] = f[j]
             for j in range(3):
                 best_lam[j] = lam[j]
         cmax = max(c[0], max(c[1], c[2]))
         for i in range(3):
             # bounded weight ratio keeps the 3x3 system well conditioned
             c[i] = max(c[i] / cmax, MIN_WEIGHT_RATIO)
-    for j in range(6):
-        f_out[j] = best[j]
+    return util
+
+
+@kernel
+def distribute_forces(
+    fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
+    iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
+) -> float:
+    """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
+
+    Parameters
+    ----------
+    fz : (3,) wheel loads [N] (weights of the friction utilisation)
+    f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
+    weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
+    Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
+    """
+    b = np.empty(3)
+    b[0] = fx
+    b[1] = fy
+    b[2] = mz
+    c = np.empty(3)
+    fzs = np.empty(3)
+    fz_floor = 1e-3 * (abs(fz[0]) + abs(fz[1]) + abs(fz[2])) + 1e-9
+    warm = weights[0] > 0.0 and weights[1] > 0.0 and weights[2] > 0.0
+    for i in range(3):
+        fzs[i] = fz[i] if fz[i] > fz_floor else fz_floor
+        c[i] = weights[i] if warm else fzs[i]
+    if abs(fx) + abs(fy) + abs(mz) < 1e-12:
+        for j in range(6):
+            f_out[j] = 0.0
+        return 0.0
+    best = np.empty(6)
+    best_lam = np.zeros(3)
+    util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam)
     for i in range(3):
         weights[i] = c[i]
     # Newton polish of the equal-utilisation point (KKT point of the min-max with all three
     # wheels active): F_i = mu Fz_i w_i/|w_i|, w_i = A_i^T nu, mu = |nu|, constraints = b.
     # Converges quadratically from the reweighting iterate; kept only if it converges.
+    for j in range(6):
+        f_out[j] = best[j]
     if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out):
         util = 0.0
         for i in range(3):
             u = math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fzs[i]
             if u > util:
                 util = u
+    else:
+        # no equal point: a wheel stays below the others; the min-max iterate converges
+        # only linearly there, so continue the reweighting (rare: warm starts track it)
+        util = _reweight(b, fzs, wx, wy, c, FALLBACK_ITERATIONS, util, best, best_lam)
+        for i in range(3):
+            weights[i] = c[i]
+        for j in range(6):
+            f_out[j] = best[j]
     _project_constraints(b, wx, wy, f_out)
     if util > mu_limit:
         s = mu_limit / util
