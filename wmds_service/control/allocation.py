@@ -271,8 +271,10 @@ def distribute_forces(
                 util = u
     else:
         # no equal point: a wheel stays below the others; the min-max iterate converges
-        # only linearly there, so continue the reweighting (rare: warm starts track it)
-        util = _reweight(b, fzs, wx, wy, c, FALLBACK_ITERATIONS, util, best, best_lam)
+        # only linearly there. A cold call continues the reweighting to convergence; a warm
+        # one (the closed loop) keeps tracking it over the next steps instead.
+        more = iterations + 1 if warm else FALLBACK_ITERATIONS
+        util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam)
         for i in range(3):
             weights[i] = c[i]
         for j in range(6):

@@ -87,7 +87,7 @@ class MotionControl:
     standstill_speed_m_s: float = 0.3
     low_speed_m_s: float = 2.0
     hold_force_n: float = 200.0
-    allocation_iterations: int = 30
+    allocation_iterations: int = 3
     root_tolerance_rad: float = 1e-12
     root_finder: int = 0
     discrete_step_rad: float = 0.0005
