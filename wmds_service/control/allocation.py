@@ -118,10 +118,14 @@ def _equal_utilisation_newton(
     jac = np.empty(9)
     step = np.empty(3)
     bnorm = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
+    g = np.empty(3)
+    dg = np.empty(9)
     for _ in range(NEWTON_ITERATIONS):
         mu = math.sqrt(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2)
-        g = np.zeros(3)
-        dg = np.zeros(9)
+        for j in range(3):
+            g[j] = 0.0
+        for j in range(9):
+            dg[j] = 0.0
         for i in range(3):
             a0 = nu[0] - wy[i] * nu[2]
             a1 = nu[1] + wx[i] * nu[2]
