@@ -41,7 +41,18 @@ def _median(values: list[Any]) -> float | None:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    """Run the repetitions; returns (and writes) the results dict."""
+    """Run the repetitions.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    dict
+        Every repetition and the medians, also written as JSON to ``--out``.
+    """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=5, help="repetitions")
     ap.add_argument("--out", default=str(RESULTS / "bench_loop.json"), help="results file")

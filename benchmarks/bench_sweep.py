@@ -26,17 +26,42 @@ import numpy as np
 from wmds_service.sweep import SweepJob, expand_grid, run_one, run_sweep
 
 RESULTS = Path(__file__).resolve().parent / "results"
+STEADY_MIN_RATIO = 3.0  # steady-state estimate only for sweeps >= 3x the pool start-up
 
 
 def sweep_jobs(runs: int, duration_s: float) -> list[SweepJob]:
-    """``runs`` jobs of horizontal8 x dynCLC over tire.cornering_stiffness_scale."""
+    """``runs`` jobs of horizontal8 x dynCLC over tire.cornering_stiffness_scale.
+
+    Parameters
+    ----------
+    runs : int
+        Number of grid values (0.6 .. 1.4, evenly spaced).
+    duration_s : float
+        Simulated seconds per job.
+
+    Returns
+    -------
+    list of SweepJob
+    """
     scales = [round(float(v), 4) for v in np.linspace(0.6, 1.4, runs)]
     return expand_grid(["horizontal8"], ["dynCLC"], {"tire.cornering_stiffness_scale": scales},
                        duration_s=duration_s)
 
 
 def time_sweep(jobs: list[SweepJob], workers: int) -> tuple[float, int]:
-    """Wall time [s] of ``run_sweep(jobs, workers=workers)`` and the number of failed rows."""
+    """Time one sweep.
+
+    Parameters
+    ----------
+    jobs : list of SweepJob
+    workers : int
+        Worker processes (1: in this process).
+
+    Returns
+    -------
+    wall_s, failed : float, int
+        Wall time of ``run_sweep(jobs, workers=workers)`` [s] and the number of failed rows.
+    """
     t0 = time.perf_counter()
     rows = run_sweep(jobs, workers=workers, progress=False)
     wall = time.perf_counter() - t0
@@ -44,7 +69,18 @@ def time_sweep(jobs: list[SweepJob], workers: int) -> tuple[float, int]:
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
-    """Run the benchmark; returns (and writes) the results dict."""
+    """Run the benchmark.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    dict
+        The results, also written as JSON to ``--out``.
+    """
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=16, help="jobs in the sweep")
     ap.add_argument("--duration", type=float, default=60.0, help="simulated s per job")
@@ -67,14 +103,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if w > 1:  # a pool's start-up: spawn, imports, numba cache loads
             probe = [SweepJob(scenario="horizontal8", setup="dynCLC", duration_s=0.01)] * w
             startup, _ = time_sweep(probe, w)
+        # the estimate only means something when the sweep is long against the start-up
+        steady = len(jobs) / (wall - startup) if wall > STEADY_MIN_RATIO * startup else None
         res[str(w)] = {
             "wall_s": wall, "runs_per_s": len(jobs) / wall, "failed": failed,
-            "pool_startup_s": startup,
-            "runs_per_s_steady": len(jobs) / max(wall - startup, 1e-9),
+            "pool_startup_s": startup, "runs_per_s_steady": steady,
         }
+        note = ""
+        if w > 1:
+            note = (f" (pool start-up {startup:.2f} s; steady "
+                    + ("n/a: sweep too short" if steady is None else f"{steady:.2f} runs/s") + ")")
         print(f"{w} worker(s): {len(jobs)} runs in {wall:.2f} s = {len(jobs) / wall:.2f} runs/s"
-              + (f" (pool start-up {startup:.2f} s; steady {res[str(w)]['runs_per_s_steady']:.2f}"
-                 " runs/s)" if w > 1 else "") + (f", {failed} FAILED" if failed else ""))
+              + note + (f", {failed} FAILED" if failed else ""))
     out: dict[str, Any] = {
         "scenario": "horizontal8", "setup": "dynCLC", "runs": len(jobs),
         "duration_s": args.duration, "grid": "tire.cornering_stiffness_scale 0.6..1.4",
@@ -87,10 +127,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for w in counts:
             if w > 1:
                 out[f"speedup_{w}"] = res[str(w)]["runs_per_s"] / res["1"]["runs_per_s"]
-                out[f"speedup_{w}_steady"] = (res[str(w)]["runs_per_s_steady"]
-                                              / res["1"]["runs_per_s"])
-                print(f"speed-up {w} vs 1 worker: {out[f'speedup_{w}']:.2f}x end to end, "
-                      f"{out[f'speedup_{w}_steady']:.2f}x steady state (target >= 1.7x)")
+                steady = res[str(w)]["runs_per_s_steady"]
+                out[f"speedup_{w}_steady"] = (None if steady is None
+                                              else steady / res["1"]["runs_per_s"])
+                tail = ("" if steady is None
+                        else f", {out[f'speedup_{w}_steady']:.2f}x steady state")
+                print(f"speed-up {w} vs 1 worker: {out[f'speedup_{w}']:.2f}x end to end{tail} "
+                      "(target >= 1.7x)")
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")

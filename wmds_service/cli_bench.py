@@ -9,7 +9,13 @@ from typing import Any
 
 
 def register(sub: Any) -> None:
-    """Add the ``bench`` subcommand to the ``wmds`` subparsers ``sub``."""
+    """Add the ``bench`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The ``wmds`` subparsers.
+    """
     p = sub.add_parser(
         "bench", help="time one run: real-time factor, compile, µs/step per component",
         description="Runs SETUP on SCENARIO pinned to one CPU and reports the real-time "
@@ -33,7 +39,18 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the bench for the parsed ``args`` and print the report."""
+    """Run the bench and print the report (JSON with ``--json``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``wmds bench`` arguments.
+
+    Returns
+    -------
+    int
+        Exit status: 0 (a peak RSS over the limit is a warning on stderr, not a failure).
+    """
     from wmds_service.bench import format_report, run_bench
     from wmds_service.cli import parse_set
     from wmds_service.errors import InputError
