@@ -245,7 +245,6 @@ def plant_step(
     heave_force = 0.0
     roll_moment = 0.0
     pitch_moment = 0.0
-    steer_acc_abs = np.zeros(N_WHEELS)  # absolute steer-unit acceleration less psi_dd
 
     for i in range(N_WHEELS):
         wx = p[P.WHEEL_X + i]
@@ -349,7 +348,8 @@ def plant_step(
         m_bore = -p[P.BORE_RADIUS] * fz * math.tanh(w_abs / p[P.BORE_RATE]) * _smooth_fade(
             avx, p[P.V_FADE])
         # J_s (psi_dd + delta_dd) = tau_m - tau_bearing + Mz + M_bore; psi_dd added below
-        steer_acc_abs[i] = (steer_torque - tau_bearing + mz + m_bore) / p[P.J_STEER]
+        # absolute steer-unit acceleration, parked in x_new until psi_dd is known
+        x_new[X.DELTA_RATE + i] = (steer_torque - tau_bearing + mz + m_bore) / p[P.J_STEER]
         mz_platform -= steer_torque - tau_bearing
 
         # ---- forces into the platform frame
@@ -395,7 +395,7 @@ def plant_step(
     x_new[X.POS_Y] = x[X.POS_Y] + vy_new * dt
     x_new[X.PSI] = psi + r_new * dt
     for i in range(N_WHEELS):
-        dd_new = x[X.DELTA_RATE + i] + (steer_acc_abs[i] - psi_dd) * dt
+        dd_new = x[X.DELTA_RATE + i] + (x_new[X.DELTA_RATE + i] - psi_dd) * dt
         x_new[X.DELTA_RATE + i] = dd_new
         x_new[X.DELTA + i] = x[X.DELTA + i] + dd_new * dt
 

@@ -212,6 +212,20 @@ def _sign_nonzero(x: float) -> float:
 
 
 @kernel
+def _cos_atan(x: float) -> float:
+    # cos(atan(x)) = 1/sqrt(1 + x^2): one sqrt instead of atan + cos
+    return 1.0 / math.sqrt(1.0 + x * x)
+
+
+@kernel
+def _sin_2atan(x: float) -> float:
+    # sin(2 atan(x)) = 2x / (1 + x^2), finite for every finite x
+    if abs(x) > 1e150:
+        return 2.0 / x
+    return 2.0 * x / (1.0 + x * x)
+
+
+@kernel
 def _magic(b: float, c: float, e: float, x: float) -> float:
     # C atan(Bx - E(Bx - atan(Bx))): the argument of the sine/cosine of every MF curve (4.E9)
     bx = b * x
@@ -228,7 +242,7 @@ def _cornering_stiffness(p: npt.NDArray[np.float64], fz: float, gamma_y: float) 
     return (
         p[PKY1]
         * fz0p
-        * math.sin(2.0 * math.atan(fz / load_at_peak))
+        * _sin_2atan(fz / load_at_peak)
         * (1.0 - p[PKY3] * abs(gamma_y))
         * p[LKY]
     )
@@ -338,7 +352,7 @@ def mf52_forces(
     c_xa = p[RCX1]  # (4.E55)
     e_xa = min(p[REX1] + p[REX2] * dfz, 1.0)  # (4.E56)
     s_hxa = p[RHX1]  # (4.E57)
-    b_xa = p[RBX1] * math.cos(math.atan(p[RBX2] * kappa)) * p[LXAL]  # (4.E54)
+    b_xa = p[RBX1] * _cos_atan(p[RBX2] * kappa) * p[LXAL]  # (4.E54)
     g_xa0 = math.cos(_magic(b_xa, c_xa, e_xa, s_hxa))  # (4.E52)
     g_xa = math.cos(_magic(b_xa, c_xa, e_xa, alpha + s_hxa)) / g_xa0  # (4.E51), (4.E53)
     fx = g_xa * fx0  # (4.E50)
@@ -348,13 +362,13 @@ def mf52_forces(
         mu_y
         * fz
         * (p[RVY1] + p[RVY2] * dfz + p[RVY3] * gamma_y)
-        * math.cos(math.atan(p[RVY4] * alpha))
+        * _cos_atan(p[RVY4] * alpha)
     )  # (4.E67)
     s_vyk = d_vyk * math.sin(p[RVY5] * math.atan(p[RVY6] * kappa)) * p[LVYKA] * reduction  # (4.E66)
     s_hyk = p[RHY1] + p[RHY2] * dfz  # (4.E65)
     e_yk = min(p[REY1] + p[REY2] * dfz, 1.0)  # (4.E64)
     c_yk = p[RCY1]  # (4.E63)
-    b_yk = p[RBY1] * math.cos(math.atan(p[RBY2] * (alpha - p[RBY3]))) * p[LYKA]  # (4.E62)
+    b_yk = p[RBY1] * _cos_atan(p[RBY2] * (alpha - p[RBY3])) * p[LYKA]  # (4.E62)
     g_yk0 = math.cos(_magic(b_yk, c_yk, e_yk, s_hyk))  # (4.E60)
     g_yk = math.cos(_magic(b_yk, c_yk, e_yk, kappa + s_hyk)) / g_yk0  # (4.E59), (4.E61)
     fy = g_yk * fy0 + s_vyk  # (4.E58)
@@ -406,7 +420,7 @@ def mf52_forces(
     trail = (
         d_t * math.cos(_magic(b_t, c_t, e_t, alpha_t_eq)) * cos_alpha_prime * reduction
     )  # (4.E73)
-    m_zr = d_r * math.cos(math.atan(b_r * alpha_r_eq)) * reduction  # (4.E75)
+    m_zr = d_r * _cos_atan(b_r * alpha_r_eq) * reduction  # (4.E75)
     s = (
         r0 * (p[SSZ1] + p[SSZ2] * (fy / fz0) + (p[SSZ3] + p[SSZ4] * dfz) * gamma_z) * p[LS]
     )  # (4.E76)
@@ -475,7 +489,7 @@ def relaxation_lengths(p: npt.NDArray[np.float64], fz: float) -> tuple[float, fl
         sigma_alpha = 0.0  # PTY2 = 0 (missing): the limit sin(2 atan(inf)) = 0
     else:
         sigma_alpha = (
-            p[PTY1] * math.sin(2.0 * math.atan(fz / (p[PTY2] * fz0p))) * r0 * p[LFZO] * p[LSGAL]
+            p[PTY1] * _sin_2atan(fz / (p[PTY2] * fz0p)) * r0 * p[LFZO] * p[LSGAL]
         )
     return sigma_kappa, sigma_alpha
 

@@ -32,6 +32,7 @@ FloatArray = NDArray[np.float64]
 MIN_WEIGHT_RATIO = 1e-6
 NEWTON_ITERATIONS = 12
 FALLBACK_ITERATIONS = 4000
+DISTRIBUTE_WORK = 85  # scratch floats of distribute_forces
 
 
 @kernel
@@ -76,12 +77,14 @@ def _constraint_residual(b: FloatArray, wx: FloatArray, wy: FloatArray, f: Float
 
 
 @kernel
-def _project_constraints(b: FloatArray, wx: FloatArray, wy: FloatArray, f: FloatArray) -> None:
+def _project_constraints(b: FloatArray, wx: FloatArray, wy: FloatArray, f: FloatArray,
+                         work: FloatArray) -> None:
     """Minimum-norm correction F += A^T (A A^T)^-1 (b - A F): the equations then hold to
     round-off whatever the conditioning of the weighted solve was."""
-    res = np.empty(3)
+    res = work[0:3]
     _constraint_residual(b, wx, wy, f, res)
-    g = np.zeros(9)
+    g = work[3:12]
+    g[:] = 0.0
     for i in range(3):
         g[0] += 1.0
         g[2] += -wy[i]
@@ -90,7 +93,7 @@ def _project_constraints(b: FloatArray, wx: FloatArray, wy: FloatArray, f: Float
         g[8] += wx[i] * wx[i] + wy[i] * wy[i]
     g[6] = g[2]
     g[7] = g[5]
-    lam = np.empty(3)
+    lam = work[12:15]
     _solve3(g, res, lam)
     for i in range(3):
         f[2 * i] += lam[0] - wy[i] * lam[2]
@@ -100,11 +103,11 @@ def _project_constraints(b: FloatArray, wx: FloatArray, wy: FloatArray, f: Float
 @kernel
 def _equal_utilisation_newton(
     b: FloatArray, fz: FloatArray, wx: FloatArray, wy: FloatArray, lam0: FloatArray,
-    f_out: FloatArray,
+    f_out: FloatArray, work: FloatArray,
 ) -> bool:
     """Solve |nu| sum_i Fz_i A_i w_i/|w_i| = b (w_i = A_i^T nu) by Newton from ``lam0``'s
     direction; on success write F_i = |nu| Fz_i w_i/|w_i| into f_out and return True."""
-    nu = np.empty(3)
+    nu = work[0:3]
     # initial scale: the common utilisation of the reweighting iterate
     util0 = 0.0
     for i in range(3):
@@ -114,12 +117,12 @@ def _equal_utilisation_newton(
         return False
     for j in range(3):
         nu[j] = lam0[j] / nl * util0
-    h = np.empty(3)
-    jac = np.empty(9)
-    step = np.empty(3)
+    h = work[3:6]
+    jac = work[6:15]
+    step = work[15:18]
     bnorm = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
-    g = np.empty(3)
-    dg = np.empty(9)
+    g = work[18:21]
+    dg = work[21:30]
     for _ in range(NEWTON_ITERATIONS):
         mu = math.sqrt(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2)
         for j in range(3):
@@ -183,13 +186,14 @@ def _equal_utilisation_newton(
 @kernel
 def _reweight(
     b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, c: FloatArray,
-    iterations: int, util: float, best: FloatArray, best_lam: FloatArray,
+    iterations: int, util: float, best: FloatArray, best_lam: FloatArray, work: FloatArray,
 ) -> float:
     """Lawson-type reweighting from weights ``c`` (updated): keeps in ``best``/``best_lam``
     the iterate with the lowest max utilisation below ``util``; returns that utilisation."""
-    lam = np.zeros(3)
-    gmat = np.empty(9)
-    f = np.empty(6)
+    lam = work[0:3]
+    lam[:] = 0.0
+    gmat = work[3:12]
+    f = work[12:18]
     for _ in range(iterations):
         for j in range(9):
             gmat[j] = 0.0
@@ -232,6 +236,7 @@ def _reweight(
 def distribute_forces(
     fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
     iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
+    work: FloatArray | None = None,
 ) -> float:
     """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
 
@@ -242,12 +247,14 @@ def distribute_forces(
     weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
-    b = np.empty(3)
+    if work is None:  # callers outside the loop; the loop passes its scratch
+        work = np.empty(DISTRIBUTE_WORK)
+    b = work[0:3]
     b[0] = fx
     b[1] = fy
     b[2] = mz
-    c = np.empty(3)
-    fzs = np.empty(3)
+    c = work[3:6]
+    fzs = work[6:9]
     fz_floor = 1e-3 * (abs(fz[0]) + abs(fz[1]) + abs(fz[2])) + 1e-9
     warm = weights[0] > 0.0 and weights[1] > 0.0 and weights[2] > 0.0
     for i in range(3):
@@ -257,9 +264,10 @@ def distribute_forces(
         for j in range(6):
             f_out[j] = 0.0
         return 0.0
-    best = np.empty(6)
-    best_lam = np.zeros(3)
-    util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam)
+    best = work[9:15]
+    best_lam = work[15:18]
+    best_lam[:] = 0.0
+    util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam, work[20:40])
     for i in range(3):
         weights[i] = c[i]
     # Newton polish of the equal-utilisation point (KKT point of the min-max with all three
@@ -267,7 +275,7 @@ def distribute_forces(
     # Converges quadratically from the reweighting iterate; kept only if it converges.
     for j in range(6):
         f_out[j] = best[j]
-    if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out):
+    if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out, work[40:70]):
         util = 0.0
         for i in range(3):
             u = math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fzs[i]
@@ -278,12 +286,12 @@ def distribute_forces(
         # only linearly there. A cold call continues the reweighting to convergence; a warm
         # one (the closed loop) keeps tracking it over the next steps instead.
         more = iterations + 1 if warm else FALLBACK_ITERATIONS
-        util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam)
+        util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam, work[20:40])
         for i in range(3):
             weights[i] = c[i]
         for j in range(6):
             f_out[j] = best[j]
-    _project_constraints(b, wx, wy, f_out)
+    _project_constraints(b, wx, wy, f_out, work[70:85])
     if util > mu_limit:
         s = mu_limit / util
         for j in range(6):

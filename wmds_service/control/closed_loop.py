@@ -30,6 +30,7 @@ from wmds_service.control.motion_control import wheel_command
 FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
+CONTROLLER_WORK = 100  # scratch floats of one controller step (no heap allocation per step)
 STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
 
 
@@ -63,7 +64,7 @@ def initial_outputs(x0: FloatArray) -> FloatArray:
 @kernel
 def controller_step(
     cs: FloatArray, y_meas: FloatArray, x_true: FloatArray, ref: FloatArray, c: FloatArray,
-    u: FloatArray, cs_new: FloatArray, d: FloatArray,
+    u: FloatArray, cs_new: FloatArray, d: FloatArray, work: FloatArray | None = None,
 ) -> None:
     """One controller step.
 
@@ -77,6 +78,8 @@ def controller_step(
     u : (U.N,) receives the hub torque and steer angle demands
     d : (D.N,) receives diagnostics
     """
+    if work is None:
+        work = np.empty(CONTROLLER_WORK)
     dt = c[C.DT]
     g = c[C.G]
     for j in range(CS.N):
@@ -183,15 +186,15 @@ def controller_step(
 
     # ---- MC: force/moment demand, Newton wheel loads, equal-utilisation distribution
     m = c[C.MASS]
-    fz = np.empty(3)
+    fz = work[85:88]
     wheel_loads(ax_cmd, ay_cmd, m, g, c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], fz)
-    f = np.empty(6)
-    weights = np.empty(3)
+    f = work[88:94]
+    weights = work[94:97]
     for i in range(3):
         weights[i] = cs[CS.ALLOC_W + i]
     util = distribute_forces(
         m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
-        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights)
+        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights, work)
     for i in range(3):
         cs_new[CS.ALLOC_W + i] = weights[i]
     # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
@@ -250,8 +253,9 @@ def run_chunk(
 ) -> None:
     """Advance steps k0..k1-1. ``xs``/``css`` hold states (n+1 rows), ``ys``, ``us``,
     ``ds`` per-step outputs (n rows); ``y_prev`` the plant outputs before step k0 (updated)."""
+    work = np.empty(CONTROLLER_WORK)
     for k in range(k0, k1):
-        controller_step(css[k], y_prev, xs[k], refs[k], c, us[k], css[k + 1], ds[k])
+        controller_step(css[k], y_prev, xs[k], refs[k], c, us[k], css[k + 1], ds[k], work)
         plant_step(xs[k], us[k], noise[k], pp, tp, xs[k + 1], ys[k])
         for j in range(y_prev.shape[0]):
             y_prev[j] = ys[k, j]

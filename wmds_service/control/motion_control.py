@@ -31,6 +31,8 @@ ALPHA_MAX_RAD = 0.35
 @kernel
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
+    if -math.pi <= a < math.pi:
+        return a  # the common case: no fmod
     return (a + math.pi) % TWO_PI - math.pi
 
 
