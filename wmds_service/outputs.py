@@ -20,6 +20,7 @@ from wmds_service.simulation import SimulationResult
 
 # channel topic -> {field: (unit, column extractor name)}
 SCHEMA_VERSION = 1
+MCAP_CHUNK_ROWS = 2000  # samples converted to Python rows at a time
 
 
 @contextmanager
@@ -110,17 +111,23 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
             sid = w.register_schema(name=topic.strip("/").replace("/", "."),
                                     encoding="jsonschema", data=json.dumps(schema).encode())
             ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        # one JSON document per sample and channel; columns -> rows via tolist (fast)
-        rows = {topic: (list(f), np.column_stack(list(f.values())).tolist())
-                for topic, f in cols.items()}
-        ts = result.t_s.tolist()
-        for k in range(result.n_steps):
-            tk = int(t_ns[k])
-            for topic, (names, data) in rows.items():
-                msg = dict(zip(names, data[k], strict=True))
-                msg["t"] = ts[k]
-                w.add_message(ids[topic], log_time=tk, publish_time=tk, sequence=k,
-                              data=json.dumps(msg).encode())
+        # one JSON document per sample and channel, built from a per-channel template in
+        # chunks of rows (bounded memory; values are finite floats, so repr is valid JSON)
+        templates = {
+            topic: ("{" + ", ".join(f'"{name}": %r' for name in ("t", *fields)) + "}")
+            for topic, fields in cols.items()}
+        order = list(cols)
+        for k0 in range(0, result.n_steps, MCAP_CHUNK_ROWS):
+            k1 = min(result.n_steps, k0 + MCAP_CHUNK_ROWS)
+            ts = result.t_s[k0:k1].tolist()
+            rows = {topic: np.column_stack(list(cols[topic].values()))[k0:k1].tolist()
+                    for topic in order}
+            for j in range(k1 - k0):
+                tk = int(t_ns[k0 + j])
+                for topic in order:
+                    data = (templates[topic] % (ts[j], *rows[topic][j])).encode()
+                    w.add_message(ids[topic], log_time=tk, publish_time=tk, sequence=k0 + j,
+                                  data=data)
         w.finish()
     return path
 
