@@ -223,7 +223,8 @@ def controller_step(
         delta_dem, torque, alpha = wheel_command(
             vwx, vwy, f[2 * i], f[2 * i + 1], cs[CS.DELTA_DEM + i], c[C.DYNAMIC],
             c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
-            int(c[C.ROOT_MODE]), c[C.ROOT_STEP])
+            int(c[C.ROOT_MODE]), c[C.ROOT_STEP], cs[CS.ALPHA_PREV + i])
+        cs_new[CS.ALPHA_PREV + i] = alpha
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy

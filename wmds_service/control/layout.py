@@ -37,7 +37,8 @@ class CS(IntEnum):
     YAW_DEM_PREV = 14
     DELTA_DEM = 15  # rad, previous steer demand per wheel (15..17): held at standstill
     ALLOC_W = 18  # allocation reweighting state (18..20), warm start
-    N = 21
+    ALPHA_PREV = 21  # rad, previous slip-angle demand per wheel (21..23), Newton start
+    N = 24
 
 
 class D(IntEnum):

@@ -44,10 +44,12 @@ def slip_residual(alpha: float, c_alpha: float, f_mag: float, phi: float, sgn: f
 
 @kernel
 def solve_slip_angle(
-    c_alpha: float, f_mag: float, phi: float, sgn: float, tol: float, mode: int, step: float
+    c_alpha: float, f_mag: float, phi: float, sgn: float, tol: float, mode: int, step: float,
+    guess: float = 0.0,
 ) -> float:
     """Slip angle [rad] solving eq. (4)/(5) for a force ``f_mag`` at angle ``phi`` to the
-    velocity heading; ``sgn`` = -1 when the wheel rolls backward."""
+    velocity heading; ``sgn`` = -1 when the wheel rolls backward. ``guess`` starts the
+    Newton iteration (the previous step's root: one or two iterations then suffice)."""
     bound = f_mag / c_alpha
     if bound > ALPHA_MAX_RAD:
         bound = ALPHA_MAX_RAD
@@ -74,7 +76,7 @@ def solve_slip_angle(
     if r_hi < 0.0:
         return hi
     # safeguarded Newton: the bracket [lo, hi] always holds the sign change
-    a = 0.0
+    a = guess if lo < guess < hi else 0.0
     for _ in range(100):
         r = slip_residual(a, c_alpha, f_mag, phi, sgn)
         if r == 0.0:
@@ -97,7 +99,7 @@ def solve_slip_angle(
 def wheel_command(
     vx: float, vy: float, fx: float, fy: float, delta_now: float, dynamic: float,
     c_alpha: float, v_stand: float, f_hold: float, r_wheel: float, tol: float,
-    root_mode: int, root_step: float,
+    root_mode: int, root_step: float, alpha_guess: float = 0.0,
 ) -> tuple[float, float, float]:
     """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad].
 
@@ -120,7 +122,8 @@ def wheel_command(
     alpha = 0.0
     if dynamic > 0.5 and f_mag > 0.0:
         phi = wrap_pi(rho - theta)
-        alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step)
+        alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
+                                 alpha_guess)
     t = speed / v_stand
     if t > 1.0:
         t = 1.0
