@@ -112,10 +112,14 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
                                     encoding="jsonschema", data=json.dumps(schema).encode())
             ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         # one JSON document per sample and channel, built from a per-channel template in
-        # chunks of rows (bounded memory; values are finite floats, so repr is valid JSON)
+        # chunks of rows (bounded memory). 9 significant digits (float32-and-better: plots and
+        # analysis need no more, and it formats twice as fast as repr). A channel with a
+        # non-finite value (a diverged run) takes the slow path: json with null.
         templates = {
-            topic: ("{" + ", ".join(f'"{name}": %r' for name in ("t", *fields)) + "}")
+            topic: ("{" + ", ".join(f'"{name}": %.9g' for name in ("t", *fields)) + "}")
             for topic, fields in cols.items()}
+        finite = {topic: all(bool(np.isfinite(v).all()) for v in fields.values())
+                  for topic, fields in cols.items()}
         order = list(cols)
         for k0 in range(0, result.n_steps, MCAP_CHUNK_ROWS):
             k1 = min(result.n_steps, k0 + MCAP_CHUNK_ROWS)
@@ -125,11 +129,20 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
             for j in range(k1 - k0):
                 tk = int(t_ns[k0 + j])
                 for topic in order:
-                    data = (templates[topic] % (ts[j], *rows[topic][j])).encode()
+                    if finite[topic]:
+                        data = (templates[topic] % (ts[j], *rows[topic][j])).encode()
+                    else:
+                        data = _json_with_null(("t", *cols[topic]), (ts[j], *rows[topic][j]))
                     w.add_message(ids[topic], log_time=tk, publish_time=tk, sequence=k0 + j,
                                   data=data)
         w.finish()
     return path
+
+
+def _json_with_null(names: tuple[str, ...], values: tuple[float, ...]) -> bytes:
+    """One JSON message with non-finite values as null (JSON has no NaN)."""
+    return json.dumps({n: (v if np.isfinite(v) else None)
+                       for n, v in zip(names, values, strict=True)}).encode()
 
 
 def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
