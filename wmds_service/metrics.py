@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, QhullError
 
 from plant.layout import X, Y
 from wmds_service.control.layout import D
@@ -55,16 +54,40 @@ def error_stats(ref: FloatArray, sim: FloatArray, t: FloatArray, unit: str) -> d
     }
 
 
+def hull_area_m2(points: FloatArray) -> float:
+    """Area of the convex hull of 2-D points (Andrew's monotone chain, shoelace formula).
+
+    Written out rather than taken from ``scipy.spatial`` so that a run's process does not pay
+    scipy's ~30 MB import for one hull (the 60 s run's memory budget); tested against scipy.
+    """
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)  # sorted by x, then y
+    if pts.shape[0] < 3:
+        return 0.0
+
+    def half(seq: FloatArray) -> list[FloatArray]:
+        chain: list[FloatArray] = []
+        for p in seq:
+            while len(chain) >= 2 and (
+                (chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
+                - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0.0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower = half(pts)
+    upper = half(pts[::-1])
+    hull = np.array(lower[:-1] + upper[:-1])
+    x, y = hull[:, 0], hull[:, 1]
+    return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
 def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[str, Any]:
     """Hall floor the run needs: extent, distance from the start, hull area, path, tilt."""
     px = result.states[:, X.POS_X] - result.states[0, X.POS_X]
     py = result.states[:, X.POS_Y] - result.states[0, X.POS_Y]
     dist = np.hypot(px, py)
     pts = np.column_stack((px, py))[:: max(1, result.n_steps // 4000)]
-    try:
-        area = float(ConvexHull(pts).volume) if dist.max() > 1e-6 else 0.0
-    except QhullError:
-        area = 0.0  # collinear path
+    area = hull_area_m2(pts) if dist.max() > 1e-6 else 0.0
     tilt = np.hypot(result.diagnostics[:, D.TILT_X], result.diagnostics[:, D.TILT_Y])
     out: dict[str, Any] = {
         "max_distance_m": float(dist.max()),

@@ -84,11 +84,17 @@ def reference_array(ref: ReferenceMotion) -> FloatArray:
     return r
 
 
+def has_sensor_noise(plant: PlantParams) -> bool:
+    """Whether any sensor has noise (else the loop reads one row of zeros for every step)."""
+    s = plant.sensors
+    return max(s.imu_accel_noise_std_m_s2, s.imu_gyro_noise_std_rad_s,
+               s.imu_yaw_acc_noise_std_rad_s2, s.encoder_noise_std_rad_s) > 0.0
+
+
 def sensor_noise(plant: PlantParams, n: int) -> FloatArray:
     """Seeded standard-normal sensor noise samples (zeros when every std is zero)."""
     s = plant.sensors
-    if max(s.imu_accel_noise_std_m_s2, s.imu_gyro_noise_std_rad_s,
-           s.imu_yaw_acc_noise_std_rad_s2, s.encoder_noise_std_rad_s) == 0.0:
+    if not has_sensor_noise(plant):
         return np.zeros((n, NOISE.N))
     return np.random.default_rng(s.seed).standard_normal((n, NOISE.N))
 
@@ -131,13 +137,14 @@ def simulate(
         x0 = initial_state(plant_params)
     xs = np.empty((n + 1, X.N))
     xs[0] = x0
-    css = np.empty((n + 1, initial_controller_state(x0, dt).shape[0]))
+    css = np.empty((2, initial_controller_state(x0, dt).shape[0]))  # ping-pong buffer
     css[0] = initial_controller_state(x0, dt)
     ys = np.zeros((n, Y.N))
     us = np.zeros((n, U.N))
     ds = np.zeros((n, D.N))
     refs = reference_array(reference)
-    noise = sensor_noise(plant_params, n)
+    noise = sensor_noise(plant_params, n) if has_sensor_noise(plant_params) else np.zeros(
+        (1, NOISE.N))
     y_prev = initial_outputs(x0)
     result = SimulationResult(
         reference=reference, setup=setup, plant_params=plant_params,

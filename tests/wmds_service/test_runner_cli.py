@@ -176,3 +176,30 @@ def test_reproduce_findings(tmp_path: Path) -> None:
                 "fig13_kin_vs_dyn_olc.png", "fig14_speed_cdf.png"):
         assert (tmp_path / fig).stat().st_size > 10_000
     assert np.isfinite([r["metrics"]["errors"]["ay"]["rms"] for r in report["runs"]]).all()
+
+
+def test_hull_area_matches_scipy() -> None:
+    from scipy.spatial import ConvexHull
+
+    from wmds_service.metrics import hull_area_m2
+
+    rng = np.random.default_rng(11)
+    for n in (3, 7, 500):
+        pts = rng.normal(size=(n, 2)) * [30.0, 5.0]
+        assert hull_area_m2(pts) == pytest.approx(ConvexHull(pts).volume, rel=1e-12)
+    square = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [1, 1], [2, 1]], dtype=float)
+    assert hull_area_m2(square) == pytest.approx(4.0, rel=1e-15)
+    assert hull_area_m2(np.array([[0.0, 0.0], [1.0, 1.0], [3.0, 3.0]])) == 0.0  # collinear
+
+
+def test_run_path_does_not_import_scipy() -> None:
+    """A paper-maneuver run stays out of scipy's subpackages and matplotlib (~30 MB of
+    imports against the run's memory budget; numba itself imports only the bare package)."""
+    heavy = "{'scipy.interpolate', 'scipy.spatial', 'scipy.integrate', 'scipy.optimize', " \
+            "'scipy.ndimage', 'matplotlib'}"
+    code = ("import sys; from wmds_service.runner import prepare_job, run_job; "
+            "run_job(prepare_job('tjunction', 'dynCLC', 0.5)); "
+            f"print(sorted(set(sys.modules) & {heavy}))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, check=True)
+    assert proc.stdout.strip() == "[]"

@@ -252,11 +252,16 @@ def run_chunk(
     c: FloatArray, xs: FloatArray, ys: FloatArray, css: FloatArray, us: FloatArray,
     ds: FloatArray, y_prev: FloatArray,
 ) -> None:
-    """Advance steps k0..k1-1. ``xs``/``css`` hold states (n+1 rows), ``ys``, ``us``,
-    ``ds`` per-step outputs (n rows); ``y_prev`` the plant outputs before step k0 (updated)."""
+    """Advance steps k0..k1-1. ``xs`` holds the plant states (n+1 rows); ``css`` the
+    controller state as a two-row ping-pong buffer (row k % 2 is step k's); ``ys``, ``us``,
+    ``ds`` per-step outputs (n rows); ``noise`` one row per step, or a single row used for
+    every step (exact sensors); ``y_prev`` the plant outputs before step k0 (updated)."""
     work = np.empty(CONTROLLER_WORK)
+    one_noise_row = noise.shape[0] == 1
     for k in range(k0, k1):
-        controller_step(css[k], y_prev, xs[k], refs[k], c, us[k], css[k + 1], ds[k], work)
-        plant_step(xs[k], us[k], noise[k], pp, tp, xs[k + 1], ys[k])
+        controller_step(css[k % 2], y_prev, xs[k], refs[k], c, us[k], css[(k + 1) % 2], ds[k],
+                        work)
+        plant_step(xs[k], us[k], noise[0] if one_noise_row else noise[k], pp, tp, xs[k + 1],
+                   ys[k])
         for j in range(y_prev.shape[0]):
             y_prev[j] = ys[k, j]

@@ -23,8 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
-from scipy.optimize import brentq
 
 from wmds_service.scenarios.path_reference import SmoothPath, smooth_path
 
@@ -74,6 +72,8 @@ class ReverseParkScript:
         def miss(k: float) -> float:
             return float(self._lateral(u, k)[-1]) - self.lateral_offset_m
 
+        from scipy.optimize import brentq  # lazy: scipy is a large import
+
         return float(brentq(miss, 1e-6, 2.0 * math.pi / self.reverse_length_m, xtol=1e-12))
 
     def _heading(self, u: FloatArray, kappa_max: float) -> FloatArray:
@@ -82,6 +82,8 @@ class ReverseParkScript:
 
     def _lateral(self, u: FloatArray, kappa_max: float) -> FloatArray:
         """Offset to the right of the stop position (m) after reversing ``u``."""
+        from scipy.integrate import cumulative_trapezoid
+
         return cumulative_trapezoid(np.sin(self._heading(u, kappa_max)), u, initial=0.0)
 
     def path(self, x_stop_m: float, y_stop_m: float, theta_stop_rad: float
@@ -98,6 +100,8 @@ class ReverseParkScript:
         k = self.kappa_max()
         u = np.linspace(0.0, self.reverse_length_m, _N_POINTS)
         th = self._heading(u, k)
+        from scipy.integrate import cumulative_trapezoid
+
         back = cumulative_trapezoid(np.cos(th), u, initial=0.0)  # distance moved backwards
         right = self._lateral(u, k)
         c, s = math.cos(theta_stop_rad), math.sin(theta_stop_rad)

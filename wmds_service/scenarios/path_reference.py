@@ -58,9 +58,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
-from scipy.ndimage import gaussian_filter1d
-from scipy.special import ndtr
 
 from wmds_service.reference import ReferenceMotion
 
@@ -122,6 +119,8 @@ class SmoothPath:
         self.sigma_m = float(sigma_m)
         self.s_min_m = float(s_grid[0])
         self.s_max_m = float(s_grid[-1])
+        from scipy.interpolate import CubicHermiteSpline, CubicSpline  # lazy: ~30 MB import
+
         self._theta = CubicSpline(s_grid, theta)
         self._kappa = CubicSpline(s_grid, kappa)
         self._dkappa = CubicSpline(s_grid, dkappa)
@@ -219,6 +218,9 @@ def smooth_path(points_xy: ArrayLike, *, sigma_m: float = DEFAULT_PATH_SIGMA_M,
     -------
     SmoothPath
     """
+    from scipy.interpolate import CubicSpline
+    from scipy.special import ndtr
+
     if anchor not in ("mean", "last"):
         raise ValueError(f"anchor must be 'mean' or 'last', got {anchor!r}")
     if not sigma_m > 0.0:
@@ -322,6 +324,8 @@ def smooth_speed_profile(t_src_s: ArrayLike, v_src_m_s: ArrayLike, *, t0_s: floa
     -------
     SpeedProfile
     """
+    from scipy.ndimage import gaussian_filter1d
+
     if not dt_s > 0.0:
         raise ValueError(f"dt_s must be > 0, got {dt_s}")
     t_src = np.asarray(t_src_s, dtype=np.float64)

@@ -47,8 +47,6 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import cumulative_trapezoid
-from scipy.ndimage import gaussian_filter1d
 
 from wmds_service.errors import InputError
 from wmds_service.reference import ReferenceMotion
@@ -315,6 +313,9 @@ def _reference_from_pose(path: Path, cols: dict[str, FloatArray], dt_s: float,
 
 def _reference_from_accel(path: Path, cols: dict[str, FloatArray], dt_s: float,
                           name: str) -> ReferenceMotion:
+    from scipy.integrate import cumulative_trapezoid  # lazy: scipy is a large import
+    from scipy.ndimage import gaussian_filter1d
+
     t = cols[TIME_COLUMN]
     n = int(round((t[-1] - t[0]) / dt_s)) + 1
     tg = t[0] + dt_s * np.arange(n)
