@@ -117,12 +117,22 @@ def _equal_utilisation_newton(
         return False
     for j in range(3):
         nu[j] = lam0[j] / nl * util0
-    h = work[3:6]
-    jac = work[6:15]
-    step = work[15:18]
+    return _newton_nu(b, fz, wx, wy, nu, f_out, work[3:30])
+
+
+@kernel
+def _newton_nu(
+    b: FloatArray, fz: FloatArray, wx: FloatArray, wy: FloatArray, nu: FloatArray,
+    f_out: FloatArray, work: FloatArray,
+) -> bool:
+    """Newton iteration on ``nu`` (updated in place) for the equal-utilisation equations;
+    on success write the forces into f_out and return True."""
+    h = work[0:3]
+    jac = work[3:12]
+    step = work[12:15]
     bnorm = math.sqrt(b[0] ** 2 + b[1] ** 2 + b[2] ** 2)
-    g = work[18:21]
-    dg = work[21:30]
+    g = work[15:18]
+    dg = work[18:27]
     for _ in range(NEWTON_ITERATIONS):
         mu = math.sqrt(nu[0] ** 2 + nu[1] ** 2 + nu[2] ** 2)
         for j in range(3):
@@ -233,10 +243,27 @@ def _reweight(
 
 
 @kernel
+def _finish(b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, f_out: FloatArray,
+            mu_limit: float, work: FloatArray) -> float:
+    """Exact constraint projection, then the friction cap; returns the max utilisation."""
+    _project_constraints(b, wx, wy, f_out, work)
+    util = 0.0
+    for i in range(3):
+        u = math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fzs[i]
+        if u > util:
+            util = u
+    if util > mu_limit:
+        s = mu_limit / util
+        for j in range(6):
+            f_out[j] *= s
+    return util
+
+
+@kernel
 def distribute_forces(
     fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
     iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
-    work: FloatArray | None = None,
+    work: FloatArray | None = None, nu_io: FloatArray | None = None,
 ) -> float:
     """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
 
@@ -245,6 +272,8 @@ def distribute_forces(
     fz : (3,) wheel loads [N] (weights of the friction utilisation)
     f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
     weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
+    nu_io : (3,) optional, the previous step's equal-utilisation multipliers (zeros: none):
+        Newton starts from them and the reweighting is skipped when it converges
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
     if work is None:  # callers outside the loop; the loop passes its scratch
@@ -264,6 +293,15 @@ def distribute_forces(
         for j in range(6):
             f_out[j] = 0.0
         return 0.0
+    if nu_io is not None and abs(nu_io[0]) + abs(nu_io[1]) + abs(nu_io[2]) > 0.0:
+        # the closed loop: the demand moved little since the last step
+        nu = work[40:43]
+        for j in range(3):
+            nu[j] = nu_io[j]
+        if _newton_nu(b, fzs, wx, wy, nu, f_out, work[43:70]):
+            for j in range(3):
+                nu_io[j] = nu[j]
+            return _finish(b, fzs, wx, wy, f_out, mu_limit, work[70:85])
     best = work[9:15]
     best_lam = work[15:18]
     best_lam[:] = 0.0
@@ -276,12 +314,13 @@ def distribute_forces(
     for j in range(6):
         f_out[j] = best[j]
     if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out, work[40:70]):
-        util = 0.0
-        for i in range(3):
-            u = math.hypot(f_out[2 * i], f_out[2 * i + 1]) / fzs[i]
-            if u > util:
-                util = u
+        if nu_io is not None:
+            for j in range(3):
+                nu_io[j] = work[40 + j]
+        return _finish(b, fzs, wx, wy, f_out, mu_limit, work[70:85])
     else:
+        if nu_io is not None:
+            nu_io[:] = 0.0
         # no equal point: a wheel stays below the others; the min-max iterate converges
         # only linearly there. A cold call continues the reweighting to convergence; a warm
         # one (the closed loop) keeps tracking it over the next steps instead.

@@ -190,13 +190,16 @@ def controller_step(
     wheel_loads(ax_cmd, ay_cmd, m, g, c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], fz)
     f = work[88:94]
     weights = work[94:97]
+    nu = work[97:100]
     for i in range(3):
         weights[i] = cs[CS.ALLOC_W + i]
+        nu[i] = cs[CS.ALLOC_NU + i]
     util = distribute_forces(
         m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
-        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights, work)
+        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights, work, nu)
     for i in range(3):
         cs_new[CS.ALLOC_W + i] = weights[i]
+        cs_new[CS.ALLOC_NU + i] = nu[i]
     # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
     # the velocity the commanded accelerations give after the horizon tau (platform frame:
     # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and

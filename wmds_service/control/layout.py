@@ -38,7 +38,8 @@ class CS(IntEnum):
     DELTA_DEM = 15  # rad, previous steer demand per wheel (15..17): held at standstill
     ALLOC_W = 18  # allocation reweighting state (18..20), warm start
     ALPHA_PREV = 21  # rad, previous slip-angle demand per wheel (21..23), Newton start
-    N = 24
+    ALLOC_NU = 24  # previous equal-utilisation multipliers (24..26), allocation Newton start
+    N = 27
 
 
 class D(IntEnum):
