@@ -150,6 +150,22 @@ def _newton_nu(
             g[0] += fz[i] * u0
             g[1] += fz[i] * u1
             g[2] += fz[i] * (wx[i] * u1 - wy[i] * u0)
+        for j in range(3):
+            h[j] = b[j] - mu * g[j]
+        if math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2) <= 1e-12 * bnorm:
+            for i in range(3):
+                a0 = nu[0] - wy[i] * nu[2]
+                a1 = nu[1] + wx[i] * nu[2]
+                n = math.sqrt(a0 * a0 + a1 * a1)
+                f_out[2 * i] = mu * fz[i] * a0 / n
+                f_out[2 * i + 1] = mu * fz[i] * a1 / n
+            return True
+        for i in range(3):  # Jacobian only when another step is needed
+            a0 = nu[0] - wy[i] * nu[2]
+            a1 = nu[1] + wx[i] * nu[2]
+            n = math.sqrt(a0 * a0 + a1 * a1)
+            u0 = a0 / n
+            u1 = a1 / n
             # d(u)/d(w) = (I - u u^T)/n ; d(w)/d(nu) = A_i^T ; then A_i (...) A_i^T
             p00 = (1.0 - u0 * u0) / n
             p01 = -u0 * u1 / n
@@ -171,16 +187,6 @@ def _newton_nu(
         dg[3] = dg[1]
         dg[6] = dg[2]
         dg[7] = dg[5]
-        for j in range(3):
-            h[j] = b[j] - mu * g[j]
-        if math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2) <= 1e-12 * bnorm:
-            for i in range(3):
-                a0 = nu[0] - wy[i] * nu[2]
-                a1 = nu[1] + wx[i] * nu[2]
-                n = math.sqrt(a0 * a0 + a1 * a1)
-                f_out[2 * i] = mu * fz[i] * a0 / n
-                f_out[2 * i + 1] = mu * fz[i] * a1 / n
-            return True
         # J = g nu^T/mu + mu dg
         for r_ in range(3):
             for c_ in range(3):

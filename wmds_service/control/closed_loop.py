@@ -262,9 +262,11 @@ def run_chunk(
     work = np.empty(CONTROLLER_WORK)
     one_noise_row = noise.shape[0] == 1
     for k in range(k0, k1):
-        controller_step(css[k % 2], y_prev, xs[k], refs[k], c, us[k], css[(k + 1) % 2], ds[k],
+        y_meas = ys[k - 1] if k > 0 else y_prev  # the latest sensor sample
+        controller_step(css[k % 2], y_meas, xs[k], refs[k], c, us[k], css[(k + 1) % 2], ds[k],
                         work)
         plant_step(xs[k], us[k], noise[0] if one_noise_row else noise[k], pp, tp, xs[k + 1],
                    ys[k])
+    if k1 > k0:
         for j in range(y_prev.shape[0]):
-            y_prev[j] = ys[k, j]
+            y_prev[j] = ys[k1 - 1, j]

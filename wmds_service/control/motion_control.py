@@ -139,9 +139,12 @@ def wheel_command(
     wf = (1.0 - w) * tf * tf * (3.0 - 2.0 * tf)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
-    hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
-    hy = wv * math.sin(theta + alpha) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
-    target = math.atan2(hy, hx)
+    if w >= 1.0:
+        target = theta + alpha  # moving: eq. (7) / (8) exactly, no blend
+    else:
+        hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
+        hy = wv * math.sin(theta + alpha) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
+        target = math.atan2(hy, hx)
     delta_dem = delta_now + wrap_pi(target - delta_now)
     f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
     return delta_dem, f_long * r_wheel, alpha * w  # eq. (1)
