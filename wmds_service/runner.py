@@ -22,7 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from plant.params import ParameterError, PlantParams, apply_overrides, load_plant_params
+from plant.params import (
+    GRAVITY_M_S2,
+    ParameterError,
+    PlantParams,
+    apply_overrides,
+    load_plant_params,
+)
 from plant.params import parameter_keys as plant_keys
 from wmds_service.control.layout import D
 from wmds_service.control.params import (
@@ -183,7 +189,7 @@ def _frame_emitter(on_sample: FrameCallback, every: int):
 
     from plant.layout import X, Y
 
-    g = 9.80665
+    g = GRAVITY_M_S2
     seq = [0]
 
     def emit(res: SimulationResult, k0: int, k1: int) -> None:
