@@ -73,18 +73,13 @@ def build_plant_vector(params: PlantParams) -> FloatArray:
         p[P.WHEEL_X + i] = wx
         p[P.WHEEL_Y + i] = wy
     p[P.FZ_STATIC] = params.static_wheel_load_n
-    d = params.drive_motor
-    wc = 2.0 * math.pi * d.current_loop_bandwidth_hz
-    p[P.D_R], p[P.D_L], p[P.D_KT], p[P.D_GEAR] = (
-        d.resistance_ohm, d.inductance_h, d.torque_constant_nm_a, d.gear_ratio)
-    p[P.D_IMAX], p[P.D_VBUS] = d.max_current_a, d.bus_voltage_v
-    p[P.D_KP], p[P.D_KI] = d.inductance_h * wc, d.resistance_ohm * wc
-    s = params.steer_motor
-    wc = 2.0 * math.pi * s.current_loop_bandwidth_hz
-    p[P.S_R], p[P.S_L], p[P.S_KT], p[P.S_GEAR] = (
-        s.resistance_ohm, s.inductance_h, s.torque_constant_nm_a, s.gear_ratio)
-    p[P.S_IMAX], p[P.S_VBUS] = s.max_current_a, s.bus_voltage_v
-    p[P.S_KP], p[P.S_KI] = s.inductance_h * wc, s.resistance_ohm * wc
+    # motors: R, L, k_t, gear, current limit, bus voltage, then the pole-cancelling PI gains
+    # (Kp = L wc, Ki = R wc) of the current loop; P.S_* follow P.D_* in the same order
+    for base, m in ((P.D_R, params.drive_motor), (P.S_R, params.steer_motor)):
+        wc = 2.0 * math.pi * m.current_loop_bandwidth_hz
+        p[base:base + 8] = (m.resistance_ohm, m.inductance_h, m.torque_constant_nm_a,
+                            m.gear_ratio, m.max_current_a, m.bus_voltage_v,
+                            m.inductance_h * wc, m.resistance_ohm * wc)
     sv = params.steer_servo
     wn = 2.0 * math.pi * sv.natural_frequency_hz
     j = params.mass.steer_unit_yaw_inertia_kg_m2

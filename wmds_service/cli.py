@@ -23,6 +23,18 @@ from wmds_service.errors import InputError
 from wmds_service.scenarios.base import ScenarioError
 
 
+def parse_value(raw: str) -> Any:
+    """A command-line value: int, else float, else the string itself."""
+    raw = raw.strip()
+    try:
+        return int(raw)
+    except ValueError:
+        try:
+            return float(raw)
+        except ValueError:
+            return raw
+
+
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
     """``key=value`` pairs to a dict; values parse as numbers where they can."""
     out: dict[str, Any] = {}
@@ -30,17 +42,7 @@ def parse_set(items: Sequence[str]) -> dict[str, Any]:
         if "=" not in item:
             raise InputError("--set", f"expected key=value, got '{item}'")
         key, raw = item.split("=", 1)
-        key = key.strip()
-        raw = raw.strip()
-        value: Any
-        try:
-            value = int(raw)
-        except ValueError:
-            try:
-                value = float(raw)
-            except ValueError:
-                value = raw
-        out[key] = value
+        out[key.strip()] = parse_value(raw)
     return out
 
 
@@ -71,19 +73,15 @@ def summary_table(metrics: dict[str, Any]) -> str:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from wmds_service.runner import prepare_job, run_job, write_artifacts
+    from wmds_service.runner import prepare_job, prepare_trajectory_job, run_job, write_artifacts
 
     params = parse_set(args.set)
-    job = prepare_job(args.scenario or "", args.setup, args.duration, params) if (
-        args.trajectory is None) else None
     if args.trajectory is not None:
-        from wmds_service.runner import prepare_trajectory_job
-
         job, ref = prepare_trajectory_job(Path(args.trajectory), args.setup, args.duration,
                                           params)
         result, metrics = run_job(job, reference=ref, seed=args.seed)
     else:
-        assert job is not None
+        job = prepare_job(args.scenario, args.setup, args.duration, params)
         result, metrics = run_job(job, seed=args.seed)
     out = Path(args.out)
     write_artifacts(result, metrics, out, mcap=not args.no_mcap)

@@ -18,8 +18,6 @@ from plant.layout import X, Y
 from wmds_service.control.layout import D
 from wmds_service.simulation import SimulationResult
 
-# channel topic -> {field: (unit, column extractor name)}
-SCHEMA_VERSION = 1
 MCAP_CHUNK_ROWS = 2000  # samples converted to Python rows at a time
 
 

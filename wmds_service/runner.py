@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 from plant.params import (
-    GRAVITY_M_S2,
     ParameterError,
     PlantParams,
     apply_overrides,
@@ -185,29 +184,25 @@ def run_job(
 
 
 def _frame_emitter(on_sample: FrameCallback, every: int):
-    import numpy as np
+    from plant.layout import X
 
-    from plant.layout import X, Y
-
-    g = GRAVITY_M_S2
     seq = [0]
 
     def emit(res: SimulationResult, k0: int, k1: int) -> None:
         start = ((k0 + every - 1) // every) * every
+        rows = slice(start, k1, every)
+        ax, ay, yz = res.perceived(rows)
         ref = res.reference
-        for k in range(start, k1, every):
-            tx = res.diagnostics[k, D.TILT_X]
-            ty = res.diagnostics[k, D.TILT_Y]
+        for j, k in enumerate(range(start, k1, every)):
             x = res.states[k + 1]
             frame = {
                 "seq": seq[0], "t": float(res.t_s[k]),
                 "ax_ref": float(ref.ax_m_s2[k]), "ay_ref": float(ref.ay_m_s2[k]),
                 "yaw_acc_ref": float(ref.yaw_acc_rad_s2[k]),
-                "ax": float(res.outputs[k, Y.AX_TRUE] + g * np.sin(tx)),
-                "ay": float(res.outputs[k, Y.AY_TRUE] + g * np.sin(ty)),
-                "yaw_acc": float(res.outputs[k, Y.YAW_ACC_TRUE]),
+                "ax": float(ax[j]), "ay": float(ay[j]), "yaw_acc": float(yz[j]),
                 "x": float(x[X.POS_X]), "y": float(x[X.POS_Y]), "psi": float(x[X.PSI]),
-                "roll_tilt": float(ty), "pitch_tilt": float(-tx),
+                "roll_tilt": float(res.diagnostics[k, D.TILT_Y]),
+                "pitch_tilt": float(-res.diagnostics[k, D.TILT_X]),
             }
             seq[0] += 1
             on_sample(frame)

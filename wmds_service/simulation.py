@@ -54,13 +54,16 @@ class SimulationResult:
     def n_steps(self) -> int:
         return int(self.outputs.shape[0])
 
-    def perceived(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def perceived(self, rows: slice = slice(None)) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Simulated ax, ay, yaw acceleration the driver gets: the platform's true
-        acceleration plus the tilt's gravity component (paper eq. 9-11 'sim')."""
+        acceleration plus the tilt's gravity component (paper eq. 9-11 'sim'), for the
+        steps ``rows`` (default: all)."""
         g = GRAVITY_M_S2
-        ax = self.outputs[:, Y.AX_TRUE] + g * np.sin(self.diagnostics[:, D.TILT_X])
-        ay = self.outputs[:, Y.AY_TRUE] + g * np.sin(self.diagnostics[:, D.TILT_Y])
-        return ax, ay, self.outputs[:, Y.YAW_ACC_TRUE]
+        y = self.outputs[rows]
+        d = self.diagnostics[rows]
+        ax = y[:, Y.AX_TRUE] + g * np.sin(d[:, D.TILT_X])
+        ay = y[:, Y.AY_TRUE] + g * np.sin(d[:, D.TILT_Y])
+        return ax, ay, y[:, Y.YAW_ACC_TRUE]
 
 
 def params_hash(plant: PlantParams, control: ControlParams, setup: Setup) -> str:
@@ -137,8 +140,9 @@ def simulate(
         x0 = initial_state(plant_params)
     xs = np.empty((n + 1, X.N))
     xs[0] = x0
-    css = np.empty((2, initial_controller_state(x0, dt).shape[0]))  # ping-pong buffer
-    css[0] = initial_controller_state(x0, dt)
+    cs0 = initial_controller_state(x0, dt)
+    css = np.empty((2, cs0.shape[0]))  # ping-pong buffer
+    css[0] = cs0
     ys = np.zeros((n, Y.N))
     us = np.zeros((n, U.N))
     ds = np.zeros((n, D.N))

@@ -176,7 +176,7 @@ def write_summary(rows: Iterable[Mapping[str, Any]], out_dir: Path) -> tuple[Pat
 
 def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
     """``key=v1,v2,...`` items to a grid of parsed values."""
-    from wmds_service.cli import parse_set
+    from wmds_service.cli import parse_value
     from wmds_service.errors import InputError
 
     grid: dict[str, list[Any]] = {}
@@ -184,5 +184,5 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
         if "=" not in item:
             raise InputError("--set", f"expected key=v1,v2,..., got '{item}'")
         key, raw = item.split("=", 1)
-        grid[key.strip()] = [parse_set([f"x={v}"])["x"] for v in raw.split(",") if v.strip()]
+        grid[key.strip()] = [parse_value(v) for v in raw.split(",") if v.strip()]
     return grid

@@ -25,7 +25,7 @@ from plant.model import plant_step
 from wmds_service.control.allocation import distribute_forces, wheel_loads
 from wmds_service.control.cueing import tilt_target, tilt_track, washout_accel
 from wmds_service.control.layout import CS, REF, C, D
-from wmds_service.control.motion_control import wheel_command
+from wmds_service.control.motion_control import smoothstep, wheel_command
 
 FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
@@ -138,8 +138,7 @@ def controller_step(
     # setups have (paper §3.4.1): heading and yaw rate follow the vehicle's. It fades out at
     # standstill, where turning the base in place would only give false yaw cues.
     speed = math.hypot(vxb, vyb)
-    ts = min(1.0, speed / c[C.V_LOW])
-    fade = ts * ts * (3.0 - 2.0 * ts)
+    fade = smoothstep(speed / c[C.V_LOW])
     yaw_dem = ref[REF.YAW_ACC] + fade * (c[C.YAW_KP] * (ref[REF.YAW] - psi_new) + c[C.YAW_KD] * (
         ref[REF.YAW_RATE] - r))
 

@@ -37,6 +37,16 @@ def wrap_pi(a: float) -> float:
 
 
 @kernel
+def smoothstep(t: float) -> float:
+    """3 t^2 - 2 t^3 on [0, 1], clipped outside: a C1 blend from 0 to 1."""
+    if t <= 0.0:
+        return 0.0
+    if t >= 1.0:
+        return 1.0
+    return t * t * (3.0 - 2.0 * t)
+
+
+@kernel
 def slip_residual(alpha: float, c_alpha: float, f_mag: float, phi: float, sgn: float) -> float:
     """eq. (4): lateral tire force c*alpha minus the demanded lateral component (eq. 3)."""
     return c_alpha * alpha - sgn * f_mag * math.sin(phi - alpha)
@@ -124,19 +134,14 @@ def wheel_command(
         phi = wrap_pi(rho - theta)
         alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
                                  alpha_guess)
-    t = speed / v_stand
-    if t > 1.0:
-        t = 1.0
-    w = t * t * (3.0 - 2.0 * t)
+    w = smoothstep(speed / v_stand)
     # force-direction heading (or its opposite), nearer the current angle
     rho_h = rho
     if abs(wrap_pi(rho_h - delta_now)) > 0.5 * math.pi:
         rho_h = rho_h + math.pi
     # the force direction takes over only for a clear demand (f_hold .. 2 f_hold), so that
     # small residual demands at standstill do not turn the wheels around
-    tf = f_mag / f_hold - 1.0
-    tf = 0.0 if tf < 0.0 else (1.0 if tf > 1.0 else tf)
-    wf = (1.0 - w) * tf * tf * (3.0 - 2.0 * tf)
+    wf = (1.0 - w) * smoothstep(f_mag / f_hold - 1.0)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
     if w >= 1.0:
