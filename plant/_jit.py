@@ -9,6 +9,9 @@ numba's on-disk cache of a function is not invalidated when a kernel it calls, d
 another file, changes. So the cache directory is keyed by a hash of all kernel sources
 (``plant/`` and ``wmds_service/control/``): any edit gives a fresh cache, and a second
 process with unchanged sources pays no compile.
+
+Kernels run without numba's reference counting (see :func:`kernel`); the few that allocate
+are marked :func:`allocating_kernel`.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., object])
 
@@ -52,10 +55,30 @@ if JIT_ENABLED:
     _configure_cache()
 
 
-def kernel(func: F) -> F:
-    """Compile ``func`` with numba (cached) unless ``WMDS_NO_JIT=1``."""
+def _compile(func: F, *, refcounted: bool) -> F:
     if not JIT_ENABLED:
         return func
     import numba
 
-    return numba.njit(cache=True, error_model="numpy")(func)  # type: ignore[return-value]
+    njit: Any = numba.njit  # its stubs do not list the private _nrt option
+    return njit(cache=True, error_model="numpy", _nrt=refcounted)(func)  # type: ignore[no-any-return]
+
+
+def kernel(func: F) -> F:
+    """Compile ``func`` with numba (cached) unless ``WMDS_NO_JIT=1``.
+
+    A kernel borrows every array from its caller and allocates none, so it is compiled
+    without numba's reference-counting runtime (the ``_nrt=False`` option): each array
+    argument, row view or slice would otherwise cost an atomic increment and decrement,
+    30 % of the closed loop's time (measured with ``perf``: 2.46 -> 1.79 µs per step).
+    The caller (Python or an :func:`allocating_kernel`) holds the arrays for the call.
+    A kernel that calls ``np.empty`` or returns an array does not compile this way: use
+    :func:`allocating_kernel` for it.
+    """
+    return _compile(func, refcounted=False)
+
+
+def allocating_kernel(func: F) -> F:
+    """Like :func:`kernel`, for the few kernels that allocate or return arrays (numba's
+    reference counting on). Keep them out of per-step loops."""
+    return _compile(func, refcounted=True)

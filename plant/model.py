@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import allocating_kernel, kernel
 from plant.layout import N_WHEELS, NOISE, P, U, X, Y
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
@@ -420,7 +420,7 @@ def plant_step(
     y[Y.IMU_YAW_ACC] = psi_dd + p[P.YAWACC_STD] * noise[NOISE.IMU_YAW_ACC]
 
 
-@kernel
+@allocating_kernel
 def run_plant(
     x0: FloatArray, u_seq: FloatArray, noise_seq: FloatArray, p: FloatArray, tp: FloatArray
 ) -> tuple[FloatArray, FloatArray]:

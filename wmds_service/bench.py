@@ -70,11 +70,10 @@ def _tire_loop(
 @kernel
 def _plant_loop(
     xs: FloatArray, us: FloatArray, noise: FloatArray, pp: FloatArray, tp: FloatArray,
-    n_y: int,
+    x_new: FloatArray, y: FloatArray,
 ) -> float:
-    """Call :func:`plant_step` on every recorded (state, input) pair of a run."""
-    x_new = np.empty(xs.shape[1])
-    y = np.empty(n_y)
+    """Call :func:`plant_step` on every recorded (state, input) pair of a run (``x_new``,
+    ``y``: scratch rows)."""
     acc = 0.0
     for k in range(us.shape[0]):
         plant_step(xs[k], us[k], noise[k], pp, tp, x_new, y)
@@ -84,22 +83,18 @@ def _plant_loop(
 
 @kernel
 def _controller_loop(
-    cs0: FloatArray, y_meas: FloatArray, xs: FloatArray, refs: FloatArray, c: FloatArray,
-    n_u: int, n_d: int,
+    cs: FloatArray, y_meas: FloatArray, xs: FloatArray, refs: FloatArray, c: FloatArray,
+    u: FloatArray, d: FloatArray, work: FloatArray,
 ) -> float:
     """Replay :func:`controller_step` over a run's recorded measurements and true states.
 
-    The controller state is chained from ``cs0``: with the run's own inputs it retraces the
-    run's controller trajectory exactly.
+    ``cs`` (2, CS.N) holds the initial controller state in row 0 and is used as a
+    ping-pong buffer: with the run's own inputs the replay retraces the run's controller
+    trajectory exactly. ``u``, ``d``, ``work``: scratch.
     """
-    cs = cs0.copy()
-    cs_new = np.empty(cs0.shape[0])
-    u = np.empty(n_u)
-    d = np.empty(n_d)
     acc = 0.0
     for k in range(y_meas.shape[0]):
-        controller_step(cs, y_meas[k], xs[k], refs[k], c, u, cs_new, d)
-        cs, cs_new = cs_new, cs
+        controller_step(cs[k % 2], y_meas[k], xs[k], refs[k], c, u, cs[(k + 1) % 2], d, work)
         acc += u[0]
     return acc
 
@@ -286,10 +281,11 @@ def run_bench(
     rss_info = (peak_rss_of_run(scenario, setup, duration_s, params, artifacts=plots)
                 if rss else {})
 
-    from plant.layout import U, Y
+    from plant.layout import U, X, Y
     from plant.model import build_plant_vector
     from plant.plant_tire import load_plant_tire
     from wmds_service.control.closed_loop import (
+        CONTROLLER_WORK,
         initial_controller_state,
         initial_outputs,
         run_chunk,
@@ -342,10 +338,13 @@ def run_bench(
         return _tire_loop(tp, fz, kappa, alpha, vx)
 
     def plant_only() -> float:
-        return _plant_loop(xs, us, noise, pp, tp, int(Y.N))
+        return _plant_loop(xs, us, noise, pp, tp, np.empty(X.N), np.empty(Y.N))
 
     def controller_only() -> float:
-        return _controller_loop(cs0, y_meas, xs, refs, cv, int(U.N), int(D.N))
+        cs = np.empty((2, cs0.shape[0]))
+        cs[0] = cs0
+        return _controller_loop(cs, y_meas, xs, refs, cv, np.empty(U.N), np.empty(D.N),
+                                np.empty(CONTROLLER_WORK))
 
     for fn in (tire, plant_only, controller_only):
         fn()  # compile / cache load of the helper, not timed

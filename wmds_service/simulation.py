@@ -21,6 +21,7 @@ from plant.model import build_plant_vector, initial_state
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
 from wmds_service.control.closed_loop import (
+    CONTROLLER_WORK,
     initial_controller_state,
     initial_outputs,
     run_chunk,
@@ -150,6 +151,7 @@ def simulate(
     noise = sensor_noise(plant_params, n) if has_sensor_noise(plant_params) else np.zeros(
         (1, NOISE.N))
     y_prev = initial_outputs(x0)
+    work = np.empty(CONTROLLER_WORK)
     result = SimulationResult(
         reference=reference, setup=setup, plant_params=plant_params,
         control_params=control_params, t_s=np.asarray(reference.t_s[:n]), states=xs,
@@ -160,7 +162,7 @@ def simulate(
     step = max(1, chunk_steps) if on_chunk is not None else n
     while k < n:
         k1 = min(n, k + step)
-        run_chunk(k, k1, refs, noise, pp, tp, cv, xs, ys, css, us, ds, y_prev)
+        run_chunk(k, k1, refs, noise, pp, tp, cv, xs, ys, css, us, ds, y_prev, work)
         if on_chunk is not None:
             on_chunk(result, k, k1)
         k = k1

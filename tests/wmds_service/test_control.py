@@ -20,7 +20,7 @@ from scipy.optimize import brentq, minimize
 from plant import _jit
 from plant.layout import X
 from plant.params import PlantParams, load_plant_params
-from wmds_service.control.allocation import distribute_forces, wheel_loads
+from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
 from wmds_service.control.cueing import tilt_track
 from wmds_service.control.layout import D
 from wmds_service.control.motion_control import solve_slip_angle, wheel_command
@@ -78,7 +78,7 @@ def _allocate(
     f = np.empty(6)
     weights = np.zeros(3)  # reweighting state: cold start
     util = distribute_forces(fx, fy, mz, np.asarray(fz, dtype=np.float64), WX, WY,
-                             iterations, mu, f, weights)
+                             iterations, mu, f, weights, np.empty(DISTRIBUTE_WORK))
     return float(util), f.reshape(3, 2)
 
 
@@ -215,7 +215,8 @@ def test_allocation_warm_start_matches_cold_start() -> None:
     weights = np.zeros(3)
     for _, _, fx, fy, mz, fz in demands:
         f_warm = np.empty(6)
-        distribute_forces(fx, fy, mz, fz, WX, WY, 30, NO_CAP, f_warm, weights)
+        distribute_forces(fx, fy, mz, fz, WX, WY, 30, NO_CAP, f_warm, weights,
+                          np.empty(DISTRIBUTE_WORK))
         _, f_cold = _allocate(fx, fy, mz, fz)
         worst = max(worst, float(np.abs(f_warm.reshape(3, 2) - f_cold).max()))
     print(f"allocation warm vs cold start: max |dF| {worst:.2e} N")

@@ -269,7 +269,7 @@ def _finish(b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, f_ou
 def distribute_forces(
     fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
     iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
-    work: FloatArray | None = None, nu_io: FloatArray | None = None,
+    work: FloatArray, nu_io: FloatArray | None = None,
 ) -> float:
     """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
 
@@ -278,12 +278,11 @@ def distribute_forces(
     fz : (3,) wheel loads [N] (weights of the friction utilisation)
     f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
     weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
+    work : (DISTRIBUTE_WORK,) scratch
     nu_io : (3,) optional, the previous step's equal-utilisation multipliers (zeros: none):
         Newton starts from them and the reweighting is skipped when it converges
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
-    if work is None:  # callers outside the loop; the loop passes its scratch
-        work = np.empty(DISTRIBUTE_WORK)
     b = work[0:3]
     b[0] = fx
     b[1] = fy

@@ -64,7 +64,7 @@ def initial_outputs(x0: FloatArray) -> FloatArray:
 @kernel
 def controller_step(
     cs: FloatArray, y_meas: FloatArray, x_true: FloatArray, ref: FloatArray, c: FloatArray,
-    u: FloatArray, cs_new: FloatArray, d: FloatArray, work: FloatArray | None = None,
+    u: FloatArray, cs_new: FloatArray, d: FloatArray, work: FloatArray,
 ) -> None:
     """One controller step.
 
@@ -77,9 +77,8 @@ def controller_step(
     c : (C.N,) control parameter vector
     u : (U.N,) receives the hub torque and steer angle demands
     d : (D.N,) receives diagnostics
+    work : (CONTROLLER_WORK,) scratch
     """
-    if work is None:
-        work = np.empty(CONTROLLER_WORK)
     dt = c[C.DT]
     g = c[C.G]
     for j in range(CS.N):
@@ -252,13 +251,13 @@ def controller_step(
 def run_chunk(
     k0: int, k1: int, refs: FloatArray, noise: FloatArray, pp: FloatArray, tp: FloatArray,
     c: FloatArray, xs: FloatArray, ys: FloatArray, css: FloatArray, us: FloatArray,
-    ds: FloatArray, y_prev: FloatArray,
+    ds: FloatArray, y_prev: FloatArray, work: FloatArray,
 ) -> None:
     """Advance steps k0..k1-1. ``xs`` holds the plant states (n+1 rows); ``css`` the
     controller state as a two-row ping-pong buffer (row k % 2 is step k's); ``ys``, ``us``,
     ``ds`` per-step outputs (n rows); ``noise`` one row per step, or a single row used for
-    every step (exact sensors); ``y_prev`` the plant outputs before step k0 (updated)."""
-    work = np.empty(CONTROLLER_WORK)
+    every step (exact sensors); ``y_prev`` the plant outputs before step k0 (updated);
+    ``work`` (CONTROLLER_WORK,) scratch."""
     one_noise_row = noise.shape[0] == 1
     for k in range(k0, k1):
         y_meas = ys[k - 1] if k > 0 else y_prev  # the latest sensor sample
