@@ -145,4 +145,6 @@ class P(IntEnum):
     YAWACC_STD = 53
     ENC_STD = 54
     GRAVITY = 55
-    N = 56
+    D_DECAY = 56  # exp(-R dt / L) of the drive motor circuit over one step
+    S_DECAY = 57  # the same for the steer motor
+    N = 58

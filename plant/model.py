@@ -39,6 +39,7 @@ from plant._jit import allocating_kernel, kernel
 from plant.layout import N_WHEELS, NOISE, P, U, X, Y
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
+from plant.smooth import smooth_sign
 from plant.tire import mf52_forces, relaxation_lengths, rolling_resistance_moment
 
 FloatArray = NDArray[np.float64]
@@ -80,6 +81,10 @@ def build_plant_vector(params: PlantParams) -> FloatArray:
         p[base:base + 8] = (m.resistance_ohm, m.inductance_h, m.torque_constant_nm_a,
                             m.gear_ratio, m.max_current_a, m.bus_voltage_v,
                             m.inductance_h * wc, m.resistance_ohm * wc)
+    p[P.D_DECAY] = math.exp(-params.drive_motor.resistance_ohm * dt
+                            / params.drive_motor.inductance_h)
+    p[P.S_DECAY] = math.exp(-params.steer_motor.resistance_ohm * dt
+                            / params.steer_motor.inductance_h)
     sv = params.steer_servo
     wn = 2.0 * math.pi * sv.natural_frequency_hz
     j = params.mass.steer_unit_yaw_inertia_kg_m2
@@ -180,18 +185,18 @@ def _clip(v: float, lo: float, hi: float) -> float:
 
 @kernel
 def _current_loop(
-    i_ref: float, i: float, v_int: float, emf: float, r: float, ell: float,
+    i_ref: float, i: float, v_int: float, emf: float, r: float, decay: float,
     kp: float, ki: float, vbus: float, dt: float,
 ) -> tuple[float, float, float]:
     """PI current loop with back-EMF feed-forward, voltage limit and conditional integration,
-    then the exact solution of L di/dt = v - R i - emf over one step.
-    Returns (new current, new integrator, applied voltage)."""
+    then the exact solution of L di/dt = v - R i - emf over one step (``decay`` =
+    exp(-R dt / L)). Returns (new current, new integrator, applied voltage)."""
     err = i_ref - i
     v_unsat = kp * err + v_int + emf
     v = _clip(v_unsat, -vbus, vbus)
     if v == v_unsat or (err * (v_unsat - v)) < 0.0:
         v_int = v_int + ki * err * dt
-    a = math.exp(-r * dt / ell)
+    a = decay
     i_new = a * i + (1.0 - a) * (v - emf) / r
     return i_new, v_int, v
 
@@ -287,11 +292,12 @@ def plant_step(
         x_new[X.ALPHA_T + i] = alpha_t
 
         # ---- tire forces (wheel frame, ISO-W)
+        fade = _smooth_fade(avx, p[P.V_FADE])  # low-speed treatment weight
         if fz > 0.0:
             fx, fy, mz = mf52_forces(tp, fz, kappa_t, alpha_t, 0.0, vcx)
             my = rolling_resistance_moment(tp, fz, fx, vcx)
             load = fz / ft0 if fz < ft0 else 1.0
-            w = _smooth_fade(avx, p[P.V_FADE]) * load
+            w = fade * load
             fx -= p[P.C_LOW_X] * w * vsx
             fy -= p[P.C_LOW_Y] * w * vcy
         else:
@@ -309,7 +315,7 @@ def plant_step(
         hub_torque = gear_d * kt_d * i_d
         emf_d = kt_d * gear_d * omega
         i_d_new, vi_d, v_d = _current_loop(
-            i_ref, i_d, x[X.VI_DRIVE + i], emf_d, p[P.D_R], p[P.D_L],
+            i_ref, i_d, x[X.VI_DRIVE + i], emf_d, p[P.D_R], p[P.D_DECAY],
             p[P.D_KP], p[P.D_KI], p[P.D_VBUS], dt)
         x_new[X.I_DRIVE + i] = i_d_new
         x_new[X.VI_DRIVE + i] = vi_d
@@ -332,16 +338,16 @@ def plant_step(
         steer_torque = gear_s * kt_s * i_s
         emf_s = kt_s * gear_s * ddot
         i_s_new, vi_s, v_s = _current_loop(
-            is_ref, i_s, x[X.VI_STEER + i], emf_s, p[P.S_R], p[P.S_L],
+            is_ref, i_s, x[X.VI_STEER + i], emf_s, p[P.S_R], p[P.S_DECAY],
             p[P.S_KP], p[P.S_KI], p[P.S_VBUS], dt)
         x_new[X.I_STEER + i] = i_s_new
         x_new[X.VI_STEER + i] = vi_s
-        tau_bearing = p[P.BEAR_COULOMB] * math.tanh(ddot / BEARING_RATE_SCALE_RAD_S) + (
+        tau_bearing = p[P.BEAR_COULOMB] * smooth_sign(ddot / BEARING_RATE_SCALE_RAD_S) + (
             p[P.BEAR_VISCOUS] * ddot)
         # bore torque: the patch turning on the ground at (near) standstill
-        w_abs = r + ddot
-        m_bore = -p[P.BORE_RADIUS] * fz * math.tanh(w_abs / p[P.BORE_RATE]) * _smooth_fade(
-            avx, p[P.V_FADE])
+        m_bore = 0.0
+        if fade > 0.0:
+            m_bore = -p[P.BORE_RADIUS] * fz * smooth_sign((r + ddot) / p[P.BORE_RATE]) * fade
         # J_s (psi_dd + delta_dd) = tau_m - tau_bearing + Mz + M_bore; psi_dd added below
         # absolute steer-unit acceleration, parked in x_new until psi_dd is known
         x_new[X.DELTA_RATE + i] = (steer_torque - tau_bearing + mz + m_bore) / p[P.J_STEER]

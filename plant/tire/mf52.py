@@ -43,6 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from plant._jit import kernel
+from plant.smooth import smooth_sign
 from plant.tire._layout import (
     ALPMAX,
     ALPMIN,
@@ -310,7 +311,8 @@ def mf52_forces(
     gamma_y = gamma * p[LGAY]
     gamma_z = gamma * p[LGAZ]
     # cos(alpha') = Vcx / Vc' with Vcy = tan(alpha)|Vcx| and Vc' = Vc + eps   (4.E6, 4.E6a)
-    vcy = math.tan(alpha) * abs_vx
+    tan_alpha = math.tan(alpha)
+    vcy = tan_alpha * abs_vx
     cos_alpha_prime = vx / (math.sqrt(vx * vx + vcy * vcy) + EPSILON)
 
     # --- pure longitudinal slip, Fx0 (4.E9)-(4.E18) ------------------------------------------
@@ -353,7 +355,8 @@ def mf52_forces(
     e_xa = min(p[REX1] + p[REX2] * dfz, 1.0)  # (4.E56)
     s_hxa = p[RHX1]  # (4.E57)
     b_xa = p[RBX1] * _cos_atan(p[RBX2] * kappa) * p[LXAL]  # (4.E54)
-    g_xa0 = math.cos(_magic(b_xa, c_xa, e_xa, s_hxa))  # (4.E52)
+    # (4.E52); without a shift (RHX1 = 0) the normalisation is cos(0) = 1 exactly
+    g_xa0 = math.cos(_magic(b_xa, c_xa, e_xa, s_hxa)) if s_hxa != 0.0 else 1.0
     g_xa = math.cos(_magic(b_xa, c_xa, e_xa, alpha + s_hxa)) / g_xa0  # (4.E51), (4.E53)
     fx = g_xa * fx0  # (4.E50)
 
@@ -364,12 +367,14 @@ def mf52_forces(
         * (p[RVY1] + p[RVY2] * dfz + p[RVY3] * gamma_y)
         * _cos_atan(p[RVY4] * alpha)
     )  # (4.E67)
-    s_vyk = d_vyk * math.sin(p[RVY5] * math.atan(p[RVY6] * kappa)) * p[LVYKA] * reduction  # (4.E66)
+    s_vyk = 0.0  # (4.E66); a file without kappa-induced side force (RVY1..3 = 0) skips it
+    if d_vyk != 0.0:
+        s_vyk = d_vyk * math.sin(p[RVY5] * math.atan(p[RVY6] * kappa)) * p[LVYKA] * reduction
     s_hyk = p[RHY1] + p[RHY2] * dfz  # (4.E65)
     e_yk = min(p[REY1] + p[REY2] * dfz, 1.0)  # (4.E64)
     c_yk = p[RCY1]  # (4.E63)
     b_yk = p[RBY1] * _cos_atan(p[RBY2] * (alpha - p[RBY3])) * p[LYKA]  # (4.E62)
-    g_yk0 = math.cos(_magic(b_yk, c_yk, e_yk, s_hyk))  # (4.E60)
+    g_yk0 = math.cos(_magic(b_yk, c_yk, e_yk, s_hyk)) if s_hyk != 0.0 else 1.0  # (4.E60)
     g_yk = math.cos(_magic(b_yk, c_yk, e_yk, kappa + s_hyk)) / g_yk0  # (4.E59), (4.E61)
     fy = g_yk * fy0 + s_vyk  # (4.E58)
 
@@ -393,9 +398,10 @@ def mf52_forces(
         * (r0 / fz0)
         * p[LTR]
     )
-    e_t = (p[QEZ1] + p[QEZ2] * dfz + p[QEZ3] * dfz * dfz) * (
-        1.0 + (p[QEZ4] + p[QEZ5] * gamma_z) * (2.0 / math.pi) * math.atan(b_t * c_t * alpha_t)
-    )  # (4.E44)
+    e_t = p[QEZ1] + p[QEZ2] * dfz + p[QEZ3] * dfz * dfz  # (4.E44)
+    e_t_sign = p[QEZ4] + p[QEZ5] * gamma_z
+    if e_t_sign != 0.0:
+        e_t = e_t * (1.0 + e_t_sign * (2.0 / math.pi) * math.atan(b_t * c_t * alpha_t))
     e_t = min(e_t, 1.0)
     b_r = p[QBZ9] * p[LKY] / p[LMUY] + p[QBZ10] * b_y * c_y  # (4.E45)
     d_r = (
@@ -413,7 +419,7 @@ def mf52_forces(
     # from MFeval where alpha_t or alpha_r is exactly 0, and keeps Mz continuous there).
     kappa_term = (k_xk / k_ya_prime) * kappa
     kappa_term = kappa_term * kappa_term
-    tan_alpha_t = math.tan(alpha_t)
+    tan_alpha_t = tan_alpha if alpha_t == alpha else math.tan(alpha_t)
     tan_alpha_r = math.tan(alpha_r)
     alpha_t_eq = math.atan(math.sqrt(tan_alpha_t * tan_alpha_t + kappa_term))
     alpha_r_eq = math.atan(math.sqrt(tan_alpha_r * tan_alpha_r + kappa_term))
@@ -527,7 +533,7 @@ def rolling_resistance_moment(p: npt.NDArray[np.float64], fz: float, fx: float, 
     coefficient = (
         p[QSY1] + p[QSY2] * fx / p[FNOMIN] + p[QSY3] * abs(v_ratio) + p[QSY4] * v_ratio2 * v_ratio2
     )
-    sign_smooth = math.tanh(vx / ROLLING_RESISTANCE_SIGN_SPEED_M_S)
+    sign_smooth = smooth_sign(vx / ROLLING_RESISTANCE_SIGN_SPEED_M_S)
     return -p[UNLOADED_RADIUS] * fz * coefficient * p[LMY] * sign_smooth
 
 

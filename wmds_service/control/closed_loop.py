@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from plant._jit import kernel
 from plant.layout import X, Y
 from plant.model import plant_step
+from plant.smooth import smooth_sign
 from wmds_service.control.allocation import distribute_forces, wheel_loads
 from wmds_service.control.cueing import tilt_target, tilt_track, washout_accel
 from wmds_service.control.layout import CS, REF, C, D
@@ -229,7 +230,7 @@ def controller_step(
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
-        torque += c[C.RR_COEF] * fz[i] * math.tanh(v_roll / RR_SPEED_SCALE_M_S)
+        torque += c[C.RR_COEF] * fz[i] * smooth_sign(v_roll / RR_SPEED_SCALE_M_S)
         u[i] = torque
         u[3 + i] = delta_dem
         cs_new[CS.DELTA_DEM + i] = delta_dem
