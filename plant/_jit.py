@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -51,8 +52,28 @@ def _configure_cache() -> None:
     numba.core.config.reload_config()
 
 
+def _skip_blas_probe() -> None:
+    """Let numba record "no BLAS" instead of importing scipy.linalg in every process.
+
+    numba's ``numba.np.arraymath`` probes for BLAS when it is first imported (at the first
+    kernel call) by importing ``scipy.linalg.cython_blas``, which loads all of scipy.linalg
+    and its OpenBLAS: 15-20 MB of resident memory in each simulation worker. No kernel here
+    uses BLAS (``np.dot``, ``np.linalg``), so the probe is made to fail once, and
+    scipy.linalg stays importable for everything else afterwards.
+    """
+    blocked = "scipy.linalg.cython_blas"
+    if "numba.np.arraymath" in sys.modules or blocked in sys.modules:
+        return
+    sys.modules[blocked] = None  # type: ignore[assignment]  # import -> ImportError
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        del sys.modules[blocked]
+
+
 if JIT_ENABLED:
     _configure_cache()
+    _skip_blas_probe()
 
 
 def _compile(func: F, *, refcounted: bool) -> F:

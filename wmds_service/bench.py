@@ -314,13 +314,15 @@ def run_bench(
     n = result.n_steps
     sim_s = n * plant.solver.dt_s
 
-    # ---- components over the run's recorded inputs
+    # ---- components over the run's recorded inputs (a float64 record of the same run, so
+    # that the replays retrace it exactly)
+    full = simulate(ref, st, plant, control, record_dtype=np.float64)
     pp = build_plant_vector(plant)
     tp = load_plant_tire(plant).as_array()
     cv = build_control_vector(control, plant, st)
-    xs = np.ascontiguousarray(result.states)
-    us = np.ascontiguousarray(result.inputs)
-    ys = np.ascontiguousarray(result.outputs)
+    xs = np.ascontiguousarray(full.states)
+    us = np.ascontiguousarray(full.inputs)
+    ys = np.ascontiguousarray(full.outputs)
     noise = sensor_noise(plant, n)
     refs = reference_array(ref)
     x0 = xs[0]

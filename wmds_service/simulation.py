@@ -21,34 +21,36 @@ from plant.model import build_plant_vector, initial_state
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
 from wmds_service.control.closed_loop import (
-    CONTROLLER_WORK,
+    LOOP_WORK,
     initial_controller_state,
     initial_outputs,
     run_chunk,
 )
-from wmds_service.control.layout import REF, C, D
+from wmds_service.control.layout import CS, REF, C, D
 from wmds_service.control.params import ControlParams, Setup, build_control_vector
 from wmds_service.reference import ReferenceMotion
 
 FloatArray = NDArray[np.float64]
 ChunkCallback = Callable[["SimulationResult", int, int], None]
 DEFAULT_CHUNK_STEPS = 500
+RECORD_DTYPE = np.float32  # recorded signals: 7 significant digits, half the memory of float64
 
 
 @dataclass(frozen=True, slots=True)
 class SimulationResult:
-    """One run: the time grid, the recorded arrays (named indices in the layouts), and
-    the inputs that produced it. Arrays are read-only once the run has finished."""
+    """One run: the time grid, the recorded arrays (named indices in the layouts; float32
+    unless ``simulate(record_dtype=...)`` asked for float64), and the inputs that produced
+    it. Arrays are read-only once the run has finished."""
 
     reference: ReferenceMotion
     setup: Setup
     plant_params: PlantParams
     control_params: ControlParams
     t_s: FloatArray
-    states: FloatArray  # (n+1, X.N) plant states, k = 0..n
-    outputs: FloatArray  # (n, Y.N) plant outputs of each step
-    inputs: FloatArray  # (n, U.N) hub torque and steer demands
-    diagnostics: FloatArray  # (n, D.N) controller diagnostics
+    states: NDArray[np.floating]  # (n+1, X.N) plant states, k = 0..n
+    outputs: NDArray[np.floating]  # (n, Y.N) plant outputs of each step
+    inputs: NDArray[np.floating]  # (n, U.N) hub torque and steer demands
+    diagnostics: NDArray[np.floating]  # (n, D.N) controller diagnostics
     params_hash: str
 
     @property
@@ -62,9 +64,13 @@ class SimulationResult:
         g = GRAVITY_M_S2
         y = self.outputs[rows]
         d = self.diagnostics[rows]
-        ax = y[:, Y.AX_TRUE] + g * np.sin(d[:, D.TILT_X])
-        ay = y[:, Y.AY_TRUE] + g * np.sin(d[:, D.TILT_Y])
-        return ax, ay, y[:, Y.YAW_ACC_TRUE]
+
+        def col(a: np.ndarray, j: int) -> FloatArray:
+            return a[:, j].astype(np.float64)  # float64 whatever the record's type
+
+        ax = col(y, Y.AX_TRUE) + g * np.sin(col(d, D.TILT_X))
+        ay = col(y, Y.AY_TRUE) + g * np.sin(col(d, D.TILT_Y))
+        return ax, ay, col(y, Y.YAW_ACC_TRUE)
 
 
 def params_hash(plant: PlantParams, control: ControlParams, setup: Setup) -> str:
@@ -112,6 +118,7 @@ def simulate(
     start_moving: bool | None = None,
     on_chunk: ChunkCallback | None = None,
     chunk_steps: int = DEFAULT_CHUNK_STEPS,
+    record_dtype: type[np.floating] = RECORD_DTYPE,
 ) -> SimulationResult:
     """Run ``reference`` through MCA -> MC -> plant with ``setup``.
 
@@ -123,6 +130,10 @@ def simulate(
         Default: True when washout is off, False (start at rest) when it is on.
     on_chunk : callable, optional
         ``on_chunk(partial_result, k0, k1)`` after steps k0..k1-1 are done (live streams).
+    record_dtype : numpy float type
+        Type of the recorded arrays (default float32: 7 significant digits, half the memory
+        of a float64 record). The loop itself always runs in float64 on its own working
+        arrays, so the record's precision does not change the run.
     """
     dt = plant_params.solver.dt_s
     if not math.isclose(reference.dt_s, dt, rel_tol=1e-9):
@@ -139,19 +150,24 @@ def simulate(
                            yaw_rate_rad_s=float(reference.yaw_rate_rad_s[0]))
     else:
         x0 = initial_state(plant_params)
-    xs = np.empty((n + 1, X.N))
+    if record_dtype not in (np.float32, np.float64):
+        raise ValueError(f"record_dtype must be numpy.float32 or numpy.float64, got {record_dtype}")
+    # the loop's float64 working arrays: plant and controller states as ping-pong buffers
+    xw = np.empty((2, X.N))
+    xw[0] = x0
+    css = np.empty((2, CS.N))
+    css[0] = initial_controller_state(x0, dt)
+    # the record, every row written by the loop
+    xs = np.empty((n + 1, X.N), dtype=record_dtype)
     xs[0] = x0
-    cs0 = initial_controller_state(x0, dt)
-    css = np.empty((2, cs0.shape[0]))  # ping-pong buffer
-    css[0] = cs0
-    ys = np.zeros((n, Y.N))
-    us = np.zeros((n, U.N))
-    ds = np.zeros((n, D.N))
+    ys = np.empty((n, Y.N), dtype=record_dtype)
+    us = np.empty((n, U.N), dtype=record_dtype)
+    ds = np.empty((n, D.N), dtype=record_dtype)
     refs = reference_array(reference)
     noise = sensor_noise(plant_params, n) if has_sensor_noise(plant_params) else np.zeros(
         (1, NOISE.N))
-    y_prev = initial_outputs(x0)
-    work = np.empty(CONTROLLER_WORK)
+    y_last = initial_outputs(x0)
+    work = np.empty(LOOP_WORK)
     result = SimulationResult(
         reference=reference, setup=setup, plant_params=plant_params,
         control_params=control_params, t_s=np.asarray(reference.t_s[:n]), states=xs,
@@ -162,7 +178,7 @@ def simulate(
     step = max(1, chunk_steps) if on_chunk is not None else n
     while k < n:
         k1 = min(n, k + step)
-        run_chunk(k, k1, refs, noise, pp, tp, cv, xs, ys, css, us, ds, y_prev, work)
+        run_chunk(k, k1, refs, noise, pp, tp, cv, xw, css, y_last, work, xs, ys, us, ds)
         if on_chunk is not None:
             on_chunk(result, k, k1)
         k = k1

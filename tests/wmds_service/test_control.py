@@ -435,7 +435,9 @@ def test_tilt_rate_and_acceleration_limits(control: ControlParams, shape: str) -
 def test_tilt_limits_hold_in_closed_loop(plant: PlantParams) -> None:
     control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
     ref = _pulse_reference(duration_s=12.0)
-    result = simulate(ref, SETUPS["dynCLC"], plant, control)
+    # float64 record: the rate limit holds exactly; a float32 record's rounding (1e-8 rad)
+    # divided by dt would hide it
+    result = simulate(ref, SETUPS["dynCLC"], plant, control, record_dtype=np.float64)
     dt = plant.solver.dt_s
     for idx in (D.TILT_X, D.TILT_Y):
         tilt = np.r_[0.0, result.diagnostics[:, idx]]
@@ -547,7 +549,7 @@ control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1
 ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
 arrays = {}
 for name, setup in SETUPS.items():
-    r = simulate(ref, setup, plant, control, start_moving=True)
+    r = simulate(ref, setup, plant, control, start_moving=True, record_dtype=np.float64)
     for field in ("states", "outputs", "inputs", "diagnostics"):
         arrays[f"{name}.{field}"] = getattr(r, field)
 np.savez(sys.argv[1], **arrays)
@@ -572,7 +574,7 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
     ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
     worst = 0.0
     for name, setup in SETUPS.items():
-        r = simulate(ref, setup, plant, control, start_moving=True)
+        r = simulate(ref, setup, plant, control, start_moving=True, record_dtype=np.float64)
         assert np.abs(r.diagnostics[:, D.TILT_Y]).max() > 0.0, "tilt not exercised"
         for field in ("states", "outputs", "inputs", "diagnostics"):
             mine = getattr(r, field)
@@ -583,3 +585,18 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
                                        err_msg=f"{name}.{field}")
     print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups): max rel diff "
           f"{worst:.2e}")
+
+
+def test_record_precision_does_not_change_the_run(plant: PlantParams) -> None:
+    """The loop runs in float64 on its own arrays: a float32 record is the float64 record
+    rounded, value for value, and the default record is float32."""
+    control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+    ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(2.0)
+    r64 = simulate(ref, SETUPS["dynCLC"], plant, control, record_dtype=np.float64)
+    r32 = simulate(ref, SETUPS["dynCLC"], plant, control)
+    for field in ("states", "outputs", "inputs", "diagnostics"):
+        a32, a64 = getattr(r32, field), getattr(r64, field)
+        assert a32.dtype == np.float32 and a64.dtype == np.float64, field
+        np.testing.assert_array_equal(a32, a64.astype(np.float32), err_msg=field)
+    with pytest.raises(ValueError, match="record_dtype"):
+        simulate(ref, SETUPS["dynCLC"], plant, control, record_dtype=np.float16)

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plant._jit import kernel
-from plant.layout import X, Y
+from plant.layout import U, X, Y
 from plant.model import plant_step
 from plant.smooth import smooth_sign
 from wmds_service.control.allocation import distribute_forces, wheel_loads
@@ -32,6 +32,7 @@ FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
 CONTROLLER_WORK = 100  # scratch floats of one controller step (no heap allocation per step)
+LOOP_WORK = CONTROLLER_WORK + U.N + D.N  # run_chunk: the controller's scratch, inputs, diagnostics
 STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
 
 
@@ -251,21 +252,33 @@ def controller_step(
 @kernel
 def run_chunk(
     k0: int, k1: int, refs: FloatArray, noise: FloatArray, pp: FloatArray, tp: FloatArray,
-    c: FloatArray, xs: FloatArray, ys: FloatArray, css: FloatArray, us: FloatArray,
-    ds: FloatArray, y_prev: FloatArray, work: FloatArray,
+    c: FloatArray, xw: FloatArray, css: FloatArray, y_last: FloatArray, work: FloatArray,
+    xs: NDArray[np.floating], ys: NDArray[np.floating], us: NDArray[np.floating],
+    ds: NDArray[np.floating],
 ) -> None:
-    """Advance steps k0..k1-1. ``xs`` holds the plant states (n+1 rows); ``css`` the
-    controller state as a two-row ping-pong buffer (row k % 2 is step k's); ``ys``, ``us``,
-    ``ds`` per-step outputs (n rows); ``noise`` one row per step, or a single row used for
-    every step (exact sensors); ``y_prev`` the plant outputs before step k0 (updated);
-    ``work`` (CONTROLLER_WORK,) scratch."""
+    """Advance steps k0..k1-1 and record each step.
+
+    The loop runs in float64 on its own working arrays: ``xw`` (2, X.N) the plant state and
+    ``css`` (2, CS.N) the controller state, both two-row ping-pong buffers (row k % 2 is
+    step k's), ``y_last`` (Y.N,) the latest plant outputs (before step k0; updated) and
+    ``work`` (LOOP_WORK,) scratch. ``noise`` has one row per step, or a single row
+    used for every step (exact sensors). The records ``xs`` (n+1 rows, row 0 = the initial
+    state), ``ys``, ``us``, ``ds`` (n rows) may have a narrower float type than the loop:
+    they receive copies, so their precision never feeds back into the run.
+    """
     one_noise_row = noise.shape[0] == 1
+    u = work[CONTROLLER_WORK:CONTROLLER_WORK + U.N]  # this step's inputs and diagnostics
+    d = work[CONTROLLER_WORK + U.N:LOOP_WORK]
     for k in range(k0, k1):
-        y_meas = ys[k - 1] if k > 0 else y_prev  # the latest sensor sample
-        controller_step(css[k % 2], y_meas, xs[k], refs[k], c, us[k], css[(k + 1) % 2], ds[k],
-                        work)
-        plant_step(xs[k], us[k], noise[0] if one_noise_row else noise[k], pp, tp, xs[k + 1],
-                   ys[k])
-    if k1 > k0:
-        for j in range(y_prev.shape[0]):
-            y_prev[j] = ys[k1 - 1, j]
+        x = xw[k % 2]
+        x_next = xw[(k + 1) % 2]
+        controller_step(css[k % 2], y_last, x, refs[k], c, u, css[(k + 1) % 2], d, work)
+        plant_step(x, u, noise[0] if one_noise_row else noise[k], pp, tp, x_next, y_last)
+        for j in range(X.N):
+            xs[k + 1, j] = x_next[j]
+        for j in range(Y.N):
+            ys[k, j] = y_last[j]
+        for j in range(U.N):
+            us[k, j] = u[j]
+        for j in range(D.N):
+            ds[k, j] = d[j]
