@@ -5,8 +5,9 @@
 The sweep is a grid over ``tire.cornering_stiffness_scale`` (``--runs`` values in 0.6..1.4) of
 ``horizontal8`` x ``dynCLC``, each run ``--duration`` s. The numba cache is warmed first (one
 short run in this process), so workers only load from it. For each worker count the whole
-``run_sweep`` call is timed (pool start-up included: what a user waits for), and the
-start-up of a pool is measured on its own (one 0.01 s job per worker) to give the
+``run_sweep`` call is timed (pool start-up included: what a user waits for; the first pool
+also starts the fork server, which imports the stack and loads the kernels once), and the
+start-up of a second pool is measured on its own (one 0.01 s job per worker) to give the
 steady-state throughput too. Results go to ``benchmarks/results/bench_sweep.json``.
 Not pinned: the point is to use several cores; the load average of the machine is recorded.
 """
@@ -100,7 +101,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for w in counts:
         wall, failed = time_sweep(jobs, w)
         startup = 0.0
-        if w > 1:  # a pool's start-up: spawn, imports, numba cache loads
+        if w > 1:  # a second pool's start-up: the fork server is up, so only the forks
             probe = [SweepJob(scenario="horizontal8", setup="dynCLC", duration_s=0.01)] * w
             startup, _ = time_sweep(probe, w)
         # the estimate only means something when the sweep is long against the start-up

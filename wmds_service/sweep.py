@@ -1,7 +1,8 @@
 """Parallel sweeps: grids of scenario x setup x parameter values in worker processes.
 
 Each worker process runs one simulation at a time (libsumo allows one per process and holds
-the GIL; numba kernels load from the disk cache, so workers pay no compile). A job that fails
+the GIL). Workers fork from a server process that has imported the stack and loaded the
+compiled kernels once (:mod:`wmds_service.worker_preload`), so they start ready. A job that fails
 yields a row with its error and the others go on.
 """
 
@@ -110,6 +111,18 @@ def run_one(job: SweepJob) -> dict[str, Any]:
     return row
 
 
+def _pool_context() -> multiprocessing.context.BaseContext:
+    """Worker start method: ``forkserver`` where the platform has it (the server preloads
+    :mod:`wmds_service.worker_preload`, and each worker forks from it with the simulation
+    stack imported and the kernels loaded), else ``spawn``. Never plain ``fork``: the
+    parent may have threads or a SUMO simulation open."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(["wmds_service.worker_preload"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
 def run_sweep(
     jobs: Sequence[SweepJob], *, workers: int | None = None, progress: bool = True,
 ) -> list[dict[str, Any]]:
@@ -127,8 +140,7 @@ def run_sweep(
             if bar is not None:
                 bar.update(1)
     else:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
             futures = {pool.submit(run_one, job): i for i, job in enumerate(jobs)}
             for fut in as_completed(futures):
                 i = futures[fut]
