@@ -132,7 +132,7 @@ def controller_step(
     ax_dem = ax_ref - g * math.sin(tx)
     ay_dem = ay_ref - g * math.sin(ty)
     if c[C.WO_ON] > 0.5:
-        wxb, wyb = washout_accel(px_e, py_e, vx_e, vy_e, psi_new, c[C.WO_KV], c[C.WO_KD])
+        wxb, wyb = washout_accel(px_e, py_e, vx_e, vy_e, cpn, spn, c[C.WO_KV], c[C.WO_KD])
         ax_dem += wxb
         ay_dem += wyb
     # full yaw (paper §3.1) with yaw-orientation feedback, the one feedback the open-loop

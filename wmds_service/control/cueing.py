@@ -60,11 +60,11 @@ def tilt_target(accel: float, g: float, max_angle: float) -> float:
 
 @kernel
 def washout_accel(
-    px: float, py: float, vx: float, vy: float, psi: float, kv: float, kd: float
+    px: float, py: float, vx: float, vy: float, cos_psi: float, sin_psi: float, kv: float,
+    kd: float,
 ) -> tuple[float, float]:
-    """Washout acceleration in the platform frame from earth-frame displacement/velocity."""
+    """Washout acceleration in the platform frame (heading psi given by its cosine and
+    sine) from the earth-frame displacement and velocity."""
     ax_e = -(kv * vx + kd * px)
     ay_e = -(kv * vy + kd * py)
-    c = math.cos(psi)
-    s = math.sin(psi)
-    return c * ax_e + s * ay_e, -s * ax_e + c * ay_e
+    return cos_psi * ax_e + sin_psi * ay_e, -sin_psi * ax_e + cos_psi * ay_e

@@ -79,16 +79,21 @@ def solve_slip_angle(
         return best
     lo = -bound
     hi = bound
-    r_lo = slip_residual(lo, c_alpha, f_mag, phi, sgn)
-    r_hi = slip_residual(hi, c_alpha, f_mag, phi, sgn)
-    if r_lo > 0.0:
-        return lo  # the demand exceeds the linear range: saturate at the bound
-    if r_hi < 0.0:
+    a = guess if lo < guess < hi else 0.0
+    r = slip_residual(a, c_alpha, f_mag, phi, sgn)
+    # the demand exceeds the linear range when the residual has one sign on the whole
+    # bracket: saturate at the bound. For c_alpha > |F| the residual increases strictly
+    # (dr/dalpha >= c_alpha - |F|), so only the bound on the side of the root can be
+    # beyond it; otherwise both are checked.
+    monotone = c_alpha > f_mag
+    if (r > 0.0 or not monotone) and slip_residual(lo, c_alpha, f_mag, phi, sgn) > 0.0:
+        return lo
+    if (r < 0.0 or not monotone) and slip_residual(hi, c_alpha, f_mag, phi, sgn) < 0.0:
         return hi
     # safeguarded Newton: the bracket [lo, hi] always holds the sign change
-    a = guess if lo < guess < hi else 0.0
-    for _ in range(100):
-        r = slip_residual(a, c_alpha, f_mag, phi, sgn)
+    for it in range(100):
+        if it > 0:
+            r = slip_residual(a, c_alpha, f_mag, phi, sgn)
         if r == 0.0:
             return a
         if r > 0.0:
