@@ -122,7 +122,7 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
         for k0 in range(0, result.n_steps, MCAP_CHUNK_ROWS):
             k1 = min(result.n_steps, k0 + MCAP_CHUNK_ROWS)
             ts = result.t_s[k0:k1].tolist()
-            rows = {topic: np.column_stack(list(cols[topic].values()))[k0:k1].tolist()
+            rows = {topic: np.column_stack([v[k0:k1] for v in cols[topic].values()]).tolist()
                     for topic in order}
             for j in range(k1 - k0):
                 tk = int(t_ns[k0 + j])
