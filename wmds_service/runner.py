@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from plant.params import (
     ParameterError,
     PlantParams,
@@ -183,6 +185,12 @@ def run_job(
     return result, metrics
 
 
+def _recorded(v: np.floating) -> float:
+    """A recorded value as the shortest decimal that reads back to it: a float32 record's
+    0.1 is sent as 0.1, not as its float64 expansion 0.10000000149011612."""
+    return float(str(v))
+
+
 def _frame_emitter(on_sample: FrameCallback, every: int):
     from plant.layout import X
 
@@ -200,9 +208,10 @@ def _frame_emitter(on_sample: FrameCallback, every: int):
                 "ax_ref": float(ref.ax_m_s2[k]), "ay_ref": float(ref.ay_m_s2[k]),
                 "yaw_acc_ref": float(ref.yaw_acc_rad_s2[k]),
                 "ax": float(ax[j]), "ay": float(ay[j]), "yaw_acc": float(yz[j]),
-                "x": float(x[X.POS_X]), "y": float(x[X.POS_Y]), "psi": float(x[X.PSI]),
-                "roll_tilt": float(res.diagnostics[k, D.TILT_Y]),
-                "pitch_tilt": float(-res.diagnostics[k, D.TILT_X]),
+                "x": _recorded(x[X.POS_X]), "y": _recorded(x[X.POS_Y]),
+                "psi": _recorded(x[X.PSI]),
+                "roll_tilt": _recorded(res.diagnostics[k, D.TILT_Y]),
+                "pitch_tilt": _recorded(-res.diagnostics[k, D.TILT_X]),
             }
             seq[0] += 1
             on_sample(frame)

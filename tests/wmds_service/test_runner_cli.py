@@ -82,6 +82,12 @@ def test_live_frames(short_run: tuple[Path, dict, list[dict]]) -> None:
     keys = {"seq", "t", "ax_ref", "ay_ref", "yaw_acc_ref", "ax", "ay", "yaw_acc", "x", "y",
             "psi", "roll_tilt", "pitch_tilt"}
     assert all(set(f) == keys and all(math.isfinite(v) for v in f.values()) for f in frames)
+    # recorded float32 values go out as their shortest decimal (at most 9 significant
+    # digits), not as the float64 expansion of the float32 (up to 17)
+    xs = [f["x"] for f in frames]
+    assert any(abs(x) > 1.0 for x in xs)
+    for x in xs:
+        assert len(repr(x).lstrip("-").replace(".", "").lstrip("0").split("e")[0]) <= 9
 
 
 @pytest.mark.parametrize(
