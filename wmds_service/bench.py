@@ -84,7 +84,7 @@ def _plant_loop(
 @kernel
 def _controller_loop(
     cs: FloatArray, y_meas: FloatArray, xs: FloatArray, refs: FloatArray, c: FloatArray,
-    u: FloatArray, d: FloatArray, work: FloatArray,
+    tp: FloatArray, u: FloatArray, d: FloatArray, work: FloatArray,
 ) -> float:
     """Replay :func:`controller_step` over a run's recorded measurements and true states.
 
@@ -94,7 +94,8 @@ def _controller_loop(
     """
     acc = 0.0
     for k in range(y_meas.shape[0]):
-        controller_step(cs[k % 2], y_meas[k], xs[k], refs[k], c, u, cs[(k + 1) % 2], d, work)
+        controller_step(cs[k % 2], y_meas[k], xs[k], refs[k], c, tp, u, cs[(k + 1) % 2], d,
+                        work)
         acc += u[0]
     return acc
 
@@ -345,7 +346,7 @@ def run_bench(
     def controller_only() -> float:
         cs = np.empty((2, cs0.shape[0]))
         cs[0] = cs0
-        return _controller_loop(cs, y_meas, xs, refs, cv, np.empty(U.N), np.empty(D.N),
+        return _controller_loop(cs, y_meas, xs, refs, cv, tp, np.empty(U.N), np.empty(D.N),
                                 np.empty(CONTROLLER_WORK))
 
     for fn in (tire, plant_only, controller_only):

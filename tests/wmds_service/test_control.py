@@ -261,9 +261,11 @@ def _wheel_command(
     delta_now: float, dynamic: float, root_mode: int = 0,
 ) -> tuple[float, float, float]:
     mc = control.mc
-    return wheel_command(
+    delta, torque, alpha, kappa = wheel_command(
         vx, vy, fx, fy, delta_now, dynamic, C_ALPHA, mc.standstill_speed_m_s, mc.hold_force_n,
         static_loaded_radius_m(plant), mc.root_tolerance_rad, root_mode, mc.discrete_step_rad)
+    assert kappa == 0.0  # the linear slip model
+    return delta, torque, alpha
 
 
 def test_kinematic_steer_follows_wheel_velocity(
@@ -546,10 +548,14 @@ from wmds_service.scenarios.paper import build_paper_reference
 from wmds_service.simulation import simulate
 plant = load_plant_params()
 control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+control_mf = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
+                                           "mc.slip_model": 1})
 ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
 arrays = {}
-for name, setup in SETUPS.items():
-    r = simulate(ref, setup, plant, control, start_moving=True, record_dtype=np.float64)
+runs = [(name, setup, control) for name, setup in SETUPS.items()]
+runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf), ("dynCLC+mf", SETUPS["dynCLC"], control_mf)]
+for name, setup, ctl in runs:
+    r = simulate(ref, setup, plant, ctl, start_moving=True, record_dtype=np.float64)
     for field in ("states", "outputs", "inputs", "diagnostics"):
         arrays[f"{name}.{field}"] = getattr(r, field)
 np.savez(sys.argv[1], **arrays)
@@ -571,10 +577,15 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
     theirs = np.load(out)
     plant = load_plant_params()
     control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
+    control_mf = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
+                                               "mc.slip_model": 1})
     ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
     worst = 0.0
-    for name, setup in SETUPS.items():
-        r = simulate(ref, setup, plant, control, start_moving=True, record_dtype=np.float64)
+    runs = [(name, setup, control) for name, setup in SETUPS.items()]
+    runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf),
+             ("dynCLC+mf", SETUPS["dynCLC"], control_mf)]
+    for name, setup, ctl in runs:
+        r = simulate(ref, setup, plant, ctl, start_moving=True, record_dtype=np.float64)
         assert np.abs(r.diagnostics[:, D.TILT_Y]).max() > 0.0, "tilt not exercised"
         for field in ("states", "outputs", "inputs", "diagnostics"):
             mine = getattr(r, field)
@@ -583,7 +594,8 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
             worst = max(worst, float((np.abs(mine - other) / (1.0 + np.abs(other))).max()))
             np.testing.assert_allclose(mine, other, rtol=1e-9, atol=1e-9,
                                        err_msg=f"{name}.{field}")
-    print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups): max rel diff "
+    print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups + 2 with the MF slip "
+          "model): max rel diff "
           f"{worst:.2e}")
 
 

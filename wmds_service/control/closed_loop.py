@@ -66,7 +66,7 @@ def initial_outputs(x0: FloatArray) -> FloatArray:
 @kernel
 def controller_step(
     cs: FloatArray, y_meas: FloatArray, x_true: FloatArray, ref: FloatArray, c: FloatArray,
-    u: FloatArray, cs_new: FloatArray, d: FloatArray, work: FloatArray,
+    tp: FloatArray, u: FloatArray, cs_new: FloatArray, d: FloatArray, work: FloatArray,
 ) -> None:
     """One controller step.
 
@@ -77,6 +77,7 @@ def controller_step(
     x_true : (X.N,) the plant's true state (used only by the ``ideal`` state source)
     ref : (REF.N,) reference vehicle sample
     c : (C.N,) control parameter vector
+    tp : the tire coefficient vector (the MF slip model of the dynamic MC uses it)
     u : (U.N,) receives the hub torque and steer angle demands
     d : (D.N,) receives diagnostics
     work : (CONTROLLER_WORK,) scratch
@@ -223,11 +224,13 @@ def controller_step(
         wy = c[C.WHEEL_Y + i]
         vwx = vxp - rp * wy
         vwy = vyp + rp * wx
-        delta_dem, torque, alpha = wheel_command(
+        delta_dem, torque, alpha, kappa = wheel_command(
             vwx, vwy, f[2 * i], f[2 * i + 1], cs[CS.DELTA_DEM + i], c[C.DYNAMIC],
             c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
-            int(c[C.ROOT_MODE]), c[C.ROOT_STEP], cs[CS.ALPHA_PREV + i])
+            int(c[C.ROOT_MODE]), c[C.ROOT_STEP], cs[CS.ALPHA_PREV + i], int(c[C.SLIP_MODEL]),
+            tp, fz[i], cs[CS.KAPPA_PREV + i])
         cs_new[CS.ALPHA_PREV + i] = alpha
+        cs_new[CS.KAPPA_PREV + i] = kappa
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
@@ -272,7 +275,7 @@ def run_chunk(
     for k in range(k0, k1):
         x = xw[k % 2]
         x_next = xw[(k + 1) % 2]
-        controller_step(css[k % 2], y_last, x, refs[k], c, u, css[(k + 1) % 2], d, work)
+        controller_step(css[k % 2], y_last, x, refs[k], c, tp, u, css[(k + 1) % 2], d, work)
         plant_step(x, u, noise[0] if one_noise_row else noise[k], pp, tp, x_next, y_last)
         for j in range(X.N):
             xs[k + 1, j] = x_next[j]

@@ -39,7 +39,8 @@ class CS(IntEnum):
     ALLOC_W = 18  # allocation reweighting state (18..20), warm start
     ALPHA_PREV = 21  # rad, previous slip-angle demand per wheel (21..23), Newton start
     ALLOC_NU = 24  # previous equal-utilisation multipliers (24..26), allocation Newton start
-    N = 27
+    KAPPA_PREV = 27  # previous slip ratio of the MF slip model per wheel (27..29), Newton start
+    N = 30
 
 
 class D(IntEnum):
@@ -105,4 +106,5 @@ class C(IntEnum):
     FULL_SCALE = 51  # 1: the WMDS drives the maneuver at full scale (washout off)
     V_STOP = 52  # m/s, full scale: braking fades out below this forward speed
     V_LOW = 53  # m/s, below: yaw-orientation feedback and prediction fade, PI leaks
-    N = 54
+    SLIP_MODEL = 54  # dynamic MC: 0 linear c_alpha (eq. 4), 1 MF 5.2 combined slip
+    N = 55

@@ -11,6 +11,11 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
   the paper's discrete search.
 * longitudinal force: the demanded force projected on the steer direction, eq. (6); drive
   torque M = F_long * r_wheel, eq. (1).
+* MF slip model (``mc.slip_model = 1``, beyond the paper's eq. 4): instead of the linear
+  ``c_alpha * alpha``, the slip angle and slip ratio at which the MF 5.2 tire itself (combined
+  slip, at the estimated wheel load) gives the demanded force: the lateral capacity left by
+  the longitudinal force and the tire's saturation are then part of the steer command. Falls
+  back to the linear model where the tire cannot give the demand, and when rolling backward.
 * near standstill (|v_i| < v_stand) no lateral force is possible: the steer target blends
   (smoothstep in |v_i|) from the velocity heading toward the demanded force direction (the
   wheel then pushes along its own axis) once the wheel's force demand exceeds
@@ -22,10 +27,19 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numpy.typing import NDArray
+
 from plant._jit import kernel
+from plant.tire import mf52_forces
 
 TWO_PI = 2.0 * math.pi
 ALPHA_MAX_RAD = 0.35
+# MF slip model (mc.slip_model = 1): 2-D Newton on (kappa, alpha)
+MF_KAPPA_MAX = 0.3  # search range of the slip ratio
+MF_FORCE_TOL_N = 1e-3  # converged when both force residuals are below this
+MF_FD_STEP = 1e-7  # forward-difference step of the Jacobian (slip ratio and rad)
+MF_NEWTON_ITERATIONS = 20
 
 
 @kernel
@@ -111,16 +125,68 @@ def solve_slip_angle(
 
 
 @kernel
+def _mf_wheel_forces(tp: NDArray[np.float64], fz: float, kappa: float, alpha: float,
+                     vx: float) -> tuple[float, float]:
+    """MF 5.2 steady-state force along (x) and to the left of (y) the wheel heading, for a
+    wheel turned ``alpha`` counter-clockwise from its velocity: the tire's slip angle is then
+    -alpha (the plant's steady transient slip is vcy/|vcx| = -tan(alpha))."""
+    fx, fy, _ = mf52_forces(tp, fz, kappa, -math.tan(alpha), 0.0, vx)
+    return fx, fy
+
+
+@kernel
+def solve_slips_mf(
+    tp: NDArray[np.float64], fz: float, f_mag: float, phi: float, speed: float,
+    alpha_guess: float, kappa_guess: float,
+) -> tuple[float, float, bool]:
+    """Slip angle [rad] and slip ratio at which the MF 5.2 tire (combined slip, load ``fz``,
+    rolling forward at ``speed``) gives the force ``f_mag`` at angle ``phi`` to the velocity
+    heading: with the wheel turned by alpha, Fx = |F| cos(phi - alpha) along it and
+    Fy = |F| sin(phi - alpha) across it. Newton on both residuals with a forward-difference
+    Jacobian, from the previous step's root. Returns (alpha, kappa, converged)."""
+    alpha = min(max(alpha_guess, -ALPHA_MAX_RAD), ALPHA_MAX_RAD)
+    kappa = min(max(kappa_guess, -MF_KAPPA_MAX), MF_KAPPA_MAX)
+    h = MF_FD_STEP
+    for _ in range(MF_NEWTON_ITERATIONS):
+        vx = speed * math.cos(alpha)
+        fx, fy = _mf_wheel_forces(tp, fz, kappa, alpha, vx)
+        c = f_mag * math.cos(phi - alpha)
+        s = f_mag * math.sin(phi - alpha)
+        r1 = fx - c
+        r2 = fy - s
+        if abs(r1) < MF_FORCE_TOL_N and abs(r2) < MF_FORCE_TOL_N:
+            return alpha, kappa, True
+        fxk, fyk = _mf_wheel_forces(tp, fz, kappa + h, alpha, vx)
+        fxa, fya = _mf_wheel_forces(tp, fz, kappa, alpha + h, vx)
+        j11 = (fxk - fx) / h
+        j21 = (fyk - fy) / h
+        j12 = (fxa - fx) / h - s  # d/dalpha of -|F| cos(phi - alpha) = -|F| sin(phi - alpha)
+        j22 = (fya - fy) / h + c
+        det = j11 * j22 - j12 * j21
+        if not (abs(det) > 0.0 and math.isfinite(det)):
+            return alpha, kappa, False
+        kappa -= (r1 * j22 - r2 * j12) / det
+        alpha -= (j11 * r2 - j21 * r1) / det
+        if abs(kappa) > MF_KAPPA_MAX or abs(alpha) > ALPHA_MAX_RAD:
+            return alpha, kappa, False  # beyond the tire's capacity (or its peak)
+    return alpha, kappa, False
+
+
+@kernel
 def wheel_command(
     vx: float, vy: float, fx: float, fy: float, delta_now: float, dynamic: float,
     c_alpha: float, v_stand: float, f_hold: float, r_wheel: float, tol: float,
-    root_mode: int, root_step: float, alpha_guess: float = 0.0,
-) -> tuple[float, float, float]:
-    """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad].
+    root_mode: int, root_step: float, alpha_guess: float = 0.0, slip_model: int = 0,
+    tp: NDArray[np.float64] | None = None, fz: float = 0.0, kappa_guess: float = 0.0,
+) -> tuple[float, float, float, float]:
+    """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad]
+    and the slip ratio of the MF slip model (0 for the linear one).
 
     ``vx, vy`` wheel velocity and ``fx, fy`` demanded wheel force, platform frame;
     ``delta_now`` the previous steer demand (what "hold" holds: holding the measured angle
     would let a turning wheel keep turning under the servo's integral action).
+    ``slip_model`` 1 with the tire vector ``tp`` and the wheel load ``fz`` [N]: the slip
+    angle from the MF 5.2 tire (:func:`solve_slips_mf`) instead of eq. (4).
     """
     speed = math.hypot(vx, vy)
     f_mag = math.hypot(fx, fy)
@@ -135,10 +201,17 @@ def wheel_command(
         theta = theta + math.pi
         sgn = -1.0
     alpha = 0.0
+    kappa = 0.0
     if dynamic > 0.5 and f_mag > 0.0:
         phi = wrap_pi(rho - theta)
-        alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
-                                 alpha_guess)
+        solved = False
+        if slip_model == 1 and tp is not None and sgn > 0.0 and fz > 0.0:
+            alpha, kappa, solved = solve_slips_mf(tp, fz, f_mag, phi, speed, alpha_guess,
+                                                  kappa_guess)
+        if not solved:
+            kappa = 0.0
+            alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
+                                     alpha_guess)
     w = smoothstep(speed / v_stand)
     # force-direction heading (or its opposite), nearer the current angle
     rho_h = rho
@@ -157,4 +230,4 @@ def wheel_command(
         target = math.atan2(hy, hx)
     delta_dem = delta_now + wrap_pi(target - delta_now)
     f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
-    return delta_dem, f_long * r_wheel, alpha * w  # eq. (1)
+    return delta_dem, f_long * r_wheel, alpha * w, kappa  # eq. (1)

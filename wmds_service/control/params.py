@@ -95,6 +95,7 @@ class MotionControl:
     prediction_horizon_s: float = 0.15
     rolling_resistance_feedforward: int = 1
     stop_speed_m_s: float = 0.3
+    slip_model: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -151,6 +152,8 @@ def _validate(p: ControlParams) -> None:
         raise ParameterError("mc.root_finder", "must be 0 (Newton) or 1 (discrete search)")
     if p.mc.rolling_resistance_feedforward not in (0, 1):
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
+    if p.mc.slip_model not in (0, 1):
+        raise ParameterError("mc.slip_model", "must be 0 (linear c_alpha, eq. 4) or 1 (MF 5.2)")
     if p.mc.state_source not in (0, 1):
         raise ParameterError("mc.state_source", "must be 0 (calculated) or 1 (ideal)")
     if p.tilt.max_angle_rad >= 0.6:
@@ -215,6 +218,7 @@ def build_control_vector(
     c[C.YAW_KD] = control.yaw.orientation_kd_1_s
     c[C.V_STOP] = control.mc.stop_speed_m_s
     c[C.V_LOW] = control.mc.low_speed_m_s
+    c[C.SLIP_MODEL] = control.mc.slip_model
     tire = load_plant_tire(plant)
     c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
                     else 0.0)
