@@ -82,7 +82,10 @@ def _compile(func: F, *, refcounted: bool) -> F:
     import numba
 
     njit: Any = numba.njit  # its stubs do not list the private _nrt option
-    return njit(cache=True, error_model="numpy", _nrt=refcounted)(func)  # type: ignore[no-any-return]
+    # nogil: a kernel touches no Python object, so other threads (a sweep's feeder, the
+    # service) run while it computes
+    return njit(cache=True, error_model="numpy", nogil=True,  # type: ignore[no-any-return]
+                _nrt=refcounted)(func)
 
 
 def kernel(func: F) -> F:

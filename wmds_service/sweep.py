@@ -13,8 +13,9 @@ import itertools
 import json
 import multiprocessing
 import os
-from collections.abc import Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import threading
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,7 +81,7 @@ def run_one(job: SweepJob) -> dict[str, Any]:
     from wmds_service.runner import prepare_job, run_job
 
     row: dict[str, Any] = {"scenario": job.scenario, "setup": job.setup,
-                           "params": dict(job.params)}
+                           "params": dict(job.params), "pid": os.getpid()}
     try:
         cfg = prepare_job(job.scenario, job.setup, job.duration_s, job.params)
         result, metrics = run_job(cfg)
@@ -134,27 +135,83 @@ def run_sweep(
         from tqdm import tqdm
 
         bar = tqdm(total=len(jobs), unit="run", desc="sweep")
-    if workers == 1:
-        for i, job in enumerate(jobs):
-            rows[i] = run_one(job)
+
+    lock = threading.Lock()
+
+    def done(i: int, row: dict[str, Any]) -> None:  # called from two threads
+        with lock:
+            rows[i] = row
             if bar is not None:
                 bar.update(1)
+
+    if workers == 1:
+        for i, job in enumerate(jobs):
+            done(i, run_one(job))
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
-            futures = {pool.submit(run_one, job): i for i, job in enumerate(jobs)}
-            for fut in as_completed(futures):
-                i = futures[fut]
-                try:
-                    rows[i] = fut.result()
-                except Exception as exc:  # a crashed worker fails only its job
-                    rows[i] = {"scenario": jobs[i].scenario, "setup": jobs[i].setup,
-                               "params": dict(jobs[i].params),
-                               "error": f"worker failed: {exc!r}"}
-                if bar is not None:
-                    bar.update(1)
+        _run_parallel(jobs, workers, done)
     if bar is not None:
         bar.close()
     return [r for r in rows if r is not None]
+
+
+def _run_parallel(
+    jobs: Sequence[SweepJob], workers: int, done: Callable[[int, dict[str, Any]], None],
+) -> None:
+    """Run ``jobs`` on a pool of ``workers`` processes, fed by a thread.
+
+    Until the pool has finished its first job (the fork server first imports the stack and
+    loads the kernels, about 0.5 s), this process takes jobs from the same queue and runs
+    them itself, so the cores do not wait for the server; it stops at the first pool result.
+    If the pool cannot start or breaks, this process runs whatever is left.
+    """
+    lock = threading.Lock()
+    next_job = [0]
+    ready = threading.Event()
+
+    def take() -> int | None:
+        with lock:
+            i = next_job[0]
+            if i >= len(jobs):
+                return None
+            next_job[0] = i + 1
+            return i
+
+    def failed(i: int, exc: BaseException) -> dict[str, Any]:
+        return {"scenario": jobs[i].scenario, "setup": jobs[i].setup,
+                "params": dict(jobs[i].params), "error": f"worker failed: {exc!r}"}
+
+    def feed() -> None:
+        inflight: dict[Future[dict[str, Any]], int] = {}
+        try:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
+                while True:
+                    while len(inflight) < 2 * workers:  # the workers never wait for work
+                        i = take()
+                        if i is None:
+                            break
+                        inflight[pool.submit(run_one, jobs[i])] = i
+                    if not inflight:
+                        return
+                    finished, _ = wait(inflight, return_when=FIRST_COMPLETED)
+                    ready.set()
+                    for fut in finished:
+                        i = inflight.pop(fut)
+                        try:
+                            done(i, fut.result())
+                        except Exception as exc:  # a crashed worker fails only its job
+                            done(i, failed(i, exc))
+        except Exception as exc:  # the pool broke: fail what it held, the caller goes on
+            for i in inflight.values():
+                done(i, failed(i, exc))
+
+    feeder = threading.Thread(target=feed, name="wmds-sweep-feeder", daemon=True)
+    feeder.start()
+    while not ready.is_set() or not feeder.is_alive():
+        i = take()
+        if i is None:
+            break
+        done(i, run_one(jobs[i]))
+    feeder.join()
 
 
 def write_summary(rows: Iterable[Mapping[str, Any]], out_dir: Path) -> tuple[Path, Path]:
