@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plant._jit import kernel
 from plant.layout import X, Y
 from wmds_service.control.layout import D
 from wmds_service.scenarios.path_reference import reference_quality
@@ -59,35 +60,61 @@ def hull_area_m2(points: FloatArray) -> float:
 
     Written out rather than taken from ``scipy.spatial`` so that a run's process does not pay
     scipy's ~30 MB import for one hull (the 60 s run's memory budget); tested against scipy.
+    The chain runs compiled (:func:`_hull_area_sorted`) over the points sorted by x, then y.
     """
-    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)  # sorted by x, then y
+    pts = np.asarray(points, dtype=np.float64)
     if pts.shape[0] < 3:
         return 0.0
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    x = np.ascontiguousarray(pts[order, 0])
+    y = np.ascontiguousarray(pts[order, 1])
+    return float(_hull_area_sorted(x, y, np.empty(2 * x.shape[0] + 1, dtype=np.int64)))
 
-    def half(seq: FloatArray) -> list[FloatArray]:
-        chain: list[FloatArray] = []
-        for p in seq:
-            while len(chain) >= 2 and (
-                (chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
-                - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0.0:
-                chain.pop()
-            chain.append(p)
-        return chain
 
-    lower = half(pts)
-    upper = half(pts[::-1])
-    hull = np.array(lower[:-1] + upper[:-1])
-    x, y = hull[:, 0], hull[:, 1]
-    return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+@kernel
+def _hull_area_sorted(x: FloatArray, y: FloatArray, chain: NDArray[np.int64]) -> float:
+    """Monotone chain over points sorted by (x, y) (duplicates allowed: they are dropped as
+    collinear); ``chain`` is scratch for 2 n + 1 indices. Returns the hull's area."""
+    n = x.shape[0]
+    k = 0
+    for half in range(2):  # lower hull left to right, then upper hull right to left
+        start = k + 1
+        for j in range(n):
+            i = j if half == 0 else n - 1 - j
+            if half == 1 and j == 0:
+                continue  # the last point already closes the lower hull
+            while k >= max(2, start if half == 1 else 2):
+                a = chain[k - 2]
+                b = chain[k - 1]
+                if (x[b] - x[a]) * (y[i] - y[a]) - (y[b] - y[a]) * (x[i] - x[a]) > 0.0:
+                    break
+                k -= 1
+            chain[k] = i
+            k += 1
+    m = k - 1  # the chain ends where it started
+    if m < 3:
+        return 0.0
+    area = 0.0
+    for j in range(m):
+        a = chain[j]
+        b = chain[j + 1]
+        area += x[a] * y[b] - x[b] * y[a]
+    return 0.5 * abs(area)
+
+
+def _column(a: NDArray[np.floating], j: int) -> FloatArray:
+    """One recorded signal as float64 (sums and differences of a float32 record)."""
+    return a[:, j].astype(np.float64)
 
 
 def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[str, Any]:
     """Hall floor the run needs: extent, distance from the start, hull area, path, tilt."""
-    px = result.states[:, X.POS_X] - result.states[0, X.POS_X]
-    py = result.states[:, X.POS_Y] - result.states[0, X.POS_Y]
+    px = _column(result.states, X.POS_X)
+    py = _column(result.states, X.POS_Y)
+    px -= px[0]
+    py -= py[0]
     dist = np.hypot(px, py)
-    pts = np.column_stack((px, py))[:: max(1, result.n_steps // 4000)]
-    area = hull_area_m2(pts) if dist.max() > 1e-6 else 0.0
+    area = hull_area_m2(np.column_stack((px, py))) if dist.max() > 1e-6 else 0.0
     tilt = np.hypot(result.diagnostics[:, D.TILT_X], result.diagnostics[:, D.TILT_Y])
     out: dict[str, Any] = {
         "max_distance_m": float(dist.max()),
@@ -107,8 +134,10 @@ def tracking(result: SimulationResult) -> dict[str, float]:
     washout off the WMDS drives the maneuver at full scale, so this measures drift."""
     n = result.n_steps
     ref = result.reference
-    px = result.states[1:, X.POS_X] - result.states[0, X.POS_X]
-    py = result.states[1:, X.POS_Y] - result.states[0, X.POS_Y]
+    px = _column(result.states, X.POS_X)
+    py = _column(result.states, X.POS_Y)
+    px = px[1:] - px[0]
+    py = py[1:] - py[0]
     dev = np.hypot(px - (ref.x_m[1:n + 1] - ref.x_m[0]), py - (ref.y_m[1:n + 1] - ref.y_m[0]))
     return {"path_deviation_max_m": float(dev.max()), "path_deviation_end_m": float(dev[-1])}
 
@@ -119,8 +148,8 @@ def actuators(result: SimulationResult) -> dict[str, float]:
     fz = y[:, Y.FZ:Y.FZ + 3]
     f = np.hypot(y[:, Y.FX:Y.FX + 3], y[:, Y.FY:Y.FY + 3])
     util = np.where(fz > 1.0, f / np.maximum(fz, 1.0), 0.0).max(axis=1)
-    power = y[:, Y.DRIVE_POWER:Y.DRIVE_POWER + 3].sum(axis=1) + y[
-        :, Y.STEER_POWER:Y.STEER_POWER + 3].sum(axis=1)
+    power = y[:, Y.DRIVE_POWER:Y.DRIVE_POWER + 3].sum(axis=1, dtype=np.float64) + y[
+        :, Y.STEER_POWER:Y.STEER_POWER + 3].sum(axis=1, dtype=np.float64)
     dt = result.plant_params.solver.dt_s
     steer_rate = result.states[1:, X.DELTA_RATE:X.DELTA_RATE + 3]
     return {

@@ -196,6 +196,13 @@ def test_hull_area_matches_scipy() -> None:
     square = np.array([[0, 0], [2, 0], [2, 2], [0, 2], [1, 1], [2, 1]], dtype=float)
     assert hull_area_m2(square) == pytest.approx(4.0, rel=1e-15)
     assert hull_area_m2(np.array([[0.0, 0.0], [1.0, 1.0], [3.0, 3.0]])) == 0.0  # collinear
+    # a path: a circle sampled at 1 ms for 60 s, traversed several times, on a float32 grid
+    # (duplicate points and points on hull edges)
+    t = np.arange(60000) * 1e-3
+    path = np.column_stack((25.0 * np.cos(0.5 * t), 25.0 * np.sin(0.5 * t)))
+    path = np.vstack((path, path[::7])).astype(np.float32).astype(np.float64)
+    assert hull_area_m2(path) == pytest.approx(ConvexHull(path).volume, rel=1e-12)
+    assert hull_area_m2(path) == pytest.approx(np.pi * 25.0**2, rel=1e-6)
 
 
 def test_run_path_does_not_import_scipy() -> None:
