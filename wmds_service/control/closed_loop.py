@@ -228,7 +228,7 @@ def controller_step(
             vwx, vwy, f[2 * i], f[2 * i + 1], cs[CS.DELTA_DEM + i], c[C.DYNAMIC],
             c[C.C_ALPHA], c[C.V_STAND], c[C.F_HOLD], c[C.R_WHEEL], c[C.ROOT_TOL],
             int(c[C.ROOT_MODE]), c[C.ROOT_STEP], cs[CS.ALPHA_PREV + i], int(c[C.SLIP_MODEL]),
-            tp, fz[i], cs[CS.KAPPA_PREV + i])
+            tp, fz[i], cs[CS.KAPPA_PREV + i], cs_new[CS.MF_JAC + 4 * i:CS.MF_JAC + 4 * i + 4])
         cs_new[CS.ALPHA_PREV + i] = alpha
         cs_new[CS.KAPPA_PREV + i] = kappa
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling

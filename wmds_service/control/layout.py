@@ -40,7 +40,8 @@ class CS(IntEnum):
     ALPHA_PREV = 21  # rad, previous slip-angle demand per wheel (21..23), Newton start
     ALLOC_NU = 24  # previous equal-utilisation multipliers (24..26), allocation Newton start
     KAPPA_PREV = 27  # previous slip ratio of the MF slip model per wheel (27..29), Newton start
-    N = 30
+    MF_JAC = 30  # the MF slip model's tire partials per wheel, 4 each (30..41)
+    N = 42
 
 
 class D(IntEnum):

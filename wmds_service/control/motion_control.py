@@ -137,16 +137,28 @@ def _mf_wheel_forces(tp: NDArray[np.float64], fz: float, kappa: float, alpha: fl
 @kernel
 def solve_slips_mf(
     tp: NDArray[np.float64], fz: float, f_mag: float, phi: float, speed: float,
-    alpha_guess: float, kappa_guess: float,
+    alpha_guess: float, kappa_guess: float, tire_jac: NDArray[np.float64] | None = None,
 ) -> tuple[float, float, bool]:
     """Slip angle [rad] and slip ratio at which the MF 5.2 tire (combined slip, load ``fz``,
     rolling forward at ``speed``) gives the force ``f_mag`` at angle ``phi`` to the velocity
     heading: with the wheel turned by alpha, Fx = |F| cos(phi - alpha) along it and
-    Fy = |F| sin(phi - alpha) across it. Newton on both residuals with a forward-difference
-    Jacobian, from the previous step's root. Returns (alpha, kappa, converged)."""
+    Fy = |F| sin(phi - alpha) across it. Returns (alpha, kappa, converged).
+
+    Newton on both residuals from the previous step's root. The tire's partial derivatives
+    (dFx/dkappa, dFx/dalpha, dFy/dkappa, dFy/dalpha) come from forward differences, or, when
+    ``tire_jac`` (4,) holds the previous step's (nonzero), from there: they change little
+    from one step to the next, and are refreshed by differences only when the iteration
+    slows down. ``tire_jac`` receives the partials used last.
+    """
     alpha = min(max(alpha_guess, -ALPHA_MAX_RAD), ALPHA_MAX_RAD)
     kappa = min(max(kappa_guess, -MF_KAPPA_MAX), MF_KAPPA_MAX)
     h = MF_FD_STEP
+    dxk = dxa = dyk = dya = 0.0
+    have = False
+    if tire_jac is not None and tire_jac[0] * tire_jac[3] - tire_jac[1] * tire_jac[2] != 0.0:
+        dxk, dxa, dyk, dya = tire_jac[0], tire_jac[1], tire_jac[2], tire_jac[3]
+        have = True
+    r_prev = math.inf
     for _ in range(MF_NEWTON_ITERATIONS):
         vx = speed * math.cos(alpha)
         fx, fy = _mf_wheel_forces(tp, fz, kappa, alpha, vx)
@@ -154,14 +166,24 @@ def solve_slips_mf(
         s = f_mag * math.sin(phi - alpha)
         r1 = fx - c
         r2 = fy - s
-        if abs(r1) < MF_FORCE_TOL_N and abs(r2) < MF_FORCE_TOL_N:
+        r_norm = max(abs(r1), abs(r2))
+        if r_norm < MF_FORCE_TOL_N:
+            if tire_jac is not None:
+                tire_jac[0], tire_jac[1], tire_jac[2], tire_jac[3] = dxk, dxa, dyk, dya
             return alpha, kappa, True
-        fxk, fyk = _mf_wheel_forces(tp, fz, kappa + h, alpha, vx)
-        fxa, fya = _mf_wheel_forces(tp, fz, kappa, alpha + h, vx)
-        j11 = (fxk - fx) / h
-        j21 = (fyk - fy) / h
-        j12 = (fxa - fx) / h - s  # d/dalpha of -|F| cos(phi - alpha) = -|F| sin(phi - alpha)
-        j22 = (fya - fy) / h + c
+        if not have or r_norm > 0.1 * r_prev:  # none stored, or slow: fresh differences
+            fxk, fyk = _mf_wheel_forces(tp, fz, kappa + h, alpha, vx)
+            fxa, fya = _mf_wheel_forces(tp, fz, kappa, alpha + h, vx)
+            dxk = (fxk - fx) / h
+            dyk = (fyk - fy) / h
+            dxa = (fxa - fx) / h
+            dya = (fya - fy) / h
+            have = True
+        r_prev = r_norm
+        j11 = dxk
+        j21 = dyk
+        j12 = dxa - s  # d/dalpha of -|F| cos(phi - alpha) = -|F| sin(phi - alpha)
+        j22 = dya + c
         det = j11 * j22 - j12 * j21
         if not (abs(det) > 0.0 and math.isfinite(det)):
             return alpha, kappa, False
@@ -178,6 +200,7 @@ def wheel_command(
     c_alpha: float, v_stand: float, f_hold: float, r_wheel: float, tol: float,
     root_mode: int, root_step: float, alpha_guess: float = 0.0, slip_model: int = 0,
     tp: NDArray[np.float64] | None = None, fz: float = 0.0, kappa_guess: float = 0.0,
+    tire_jac: NDArray[np.float64] | None = None,
 ) -> tuple[float, float, float, float]:
     """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad]
     and the slip ratio of the MF slip model (0 for the linear one).
@@ -186,7 +209,8 @@ def wheel_command(
     ``delta_now`` the previous steer demand (what "hold" holds: holding the measured angle
     would let a turning wheel keep turning under the servo's integral action).
     ``slip_model`` 1 with the tire vector ``tp`` and the wheel load ``fz`` [N]: the slip
-    angle from the MF 5.2 tire (:func:`solve_slips_mf`) instead of eq. (4).
+    angle from the MF 5.2 tire (:func:`solve_slips_mf`, ``tire_jac`` its partials, carried
+    from step to step) instead of eq. (4).
     """
     speed = math.hypot(vx, vy)
     f_mag = math.hypot(fx, fy)
@@ -207,7 +231,7 @@ def wheel_command(
         solved = False
         if slip_model == 1 and tp is not None and sgn > 0.0 and fz > 0.0:
             alpha, kappa, solved = solve_slips_mf(tp, fz, f_mag, phi, speed, alpha_guess,
-                                                  kappa_guess)
+                                                  kappa_guess, tire_jac)
         if not solved:
             kappa = 0.0
             alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
