@@ -328,7 +328,7 @@ def run_bench(
     refs = reference_array(ref)
     x0 = xs[0]
     y_meas = np.vstack([initial_outputs(x0)[None, :], ys[:-1]])
-    cs0 = initial_controller_state(x0, plant.solver.dt_s)
+    cs0 = initial_controller_state(x0, cv)
 
     fz = np.ascontiguousarray(ys[:, Y.FZ:Y.FZ + 3]).ravel()
     kappa = np.ascontiguousarray(ys[:, Y.KAPPA:Y.KAPPA + 3]).ravel()

@@ -85,6 +85,8 @@ def channel_columns(result: SimulationResult) -> dict[str, dict[str, np.ndarray]
             "ay_cmd": d[:, D.AY_CMD], "yaw_acc_cmd": d[:, D.YAW_ACC_CMD],
             "tilt_pitch": -d[:, D.TILT_X], "tilt_roll": d[:, D.TILT_Y],
             "utilization_dem": d[:, D.UTIL_MAX],
+            # the state the controller used (its state source: calculated, observer, ideal)
+            "vx_est": d[:, D.VX_EST], "vy_est": d[:, D.VY_EST], "psi_est": d[:, D.PSI_EST],
         },
     }
 

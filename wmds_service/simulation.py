@@ -156,7 +156,7 @@ def simulate(
     xw = np.empty((2, X.N))
     xw[0] = x0
     css = np.empty((2, CS.N))
-    css[0] = initial_controller_state(x0, dt)
+    css[0] = initial_controller_state(x0, cv)
     # the record, every row written by the loop
     xs = np.empty((n + 1, X.N), dtype=record_dtype)
     xs[0] = x0

@@ -552,10 +552,17 @@ control_mf = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled"
                                            "mc.slip_model": 1})
 ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
 arrays = {}
-runs = [(name, setup, control) for name, setup in SETUPS.items()]
-runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf), ("dynCLC+mf", SETUPS["dynCLC"], control_mf)]
-for name, setup, ctl in runs:
-    r = simulate(ref, setup, plant, ctl, start_moving=True, record_dtype=np.float64)
+control_obs = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
+                                            "mc.state_source": 2})
+noisy = load_plant_params(overrides={"sensors.imu_accel_noise_std_m_s2": 0.05,
+                                     "sensors.imu_gyro_bias_rad_s": 0.001,
+                                     "sensors.encoder_noise_std_rad_s": 0.1})
+runs = [(name, setup, control, plant) for name, setup in SETUPS.items()]
+runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf, plant),
+         ("dynCLC+mf", SETUPS["dynCLC"], control_mf, plant),
+         ("dynCLC+observer", SETUPS["dynCLC"], control_obs, noisy)]
+for name, setup, ctl, pl in runs:
+    r = simulate(ref, setup, pl, ctl, start_moving=True, record_dtype=np.float64)
     for field in ("states", "outputs", "inputs", "diagnostics"):
         arrays[f"{name}.{field}"] = getattr(r, field)
 np.savez(sys.argv[1], **arrays)
@@ -581,11 +588,17 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
                                                "mc.slip_model": 1})
     ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
     worst = 0.0
-    runs = [(name, setup, control) for name, setup in SETUPS.items()]
-    runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf),
-             ("dynCLC+mf", SETUPS["dynCLC"], control_mf)]
-    for name, setup, ctl in runs:
-        r = simulate(ref, setup, plant, ctl, start_moving=True, record_dtype=np.float64)
+    control_obs = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
+                                                "mc.state_source": 2})
+    noisy = load_plant_params(overrides={"sensors.imu_accel_noise_std_m_s2": 0.05,
+                                         "sensors.imu_gyro_bias_rad_s": 0.001,
+                                         "sensors.encoder_noise_std_rad_s": 0.1})
+    runs = [(name, setup, control, plant) for name, setup in SETUPS.items()]
+    runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf, plant),
+             ("dynCLC+mf", SETUPS["dynCLC"], control_mf, plant),
+             ("dynCLC+observer", SETUPS["dynCLC"], control_obs, noisy)]
+    for name, setup, ctl, pl in runs:
+        r = simulate(ref, setup, pl, ctl, start_moving=True, record_dtype=np.float64)
         assert np.abs(r.diagnostics[:, D.TILT_Y]).max() > 0.0, "tilt not exercised"
         for field in ("states", "outputs", "inputs", "diagnostics"):
             mine = getattr(r, field)
@@ -594,8 +607,8 @@ def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
             worst = max(worst, float((np.abs(mine - other) / (1.0 + np.abs(other))).max()))
             np.testing.assert_allclose(mine, other, rtol=1e-9, atol=1e-9,
                                        err_msg=f"{name}.{field}")
-    print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups + 2 with the MF slip "
-          "model): max rel diff "
+    print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups, 2 with the MF slip "
+          "model, 1 with the observer on noisy sensors): max rel diff "
           f"{worst:.2e}")
 
 

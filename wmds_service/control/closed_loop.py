@@ -8,8 +8,9 @@ PI disturbance rejection (paper §3.4.3, Fig. 8): the error between the previous
 demand and the latest IMU sample (the measurement that belongs to it) is integrated; the
 command to MC is demand + Kp e + integral. Open-loop setups use only the yaw orientation.
 State source for MC and washout: ``calculated`` integrates the IMU from the known initial
-state (the paper's toolchain, §4.2 suspects it for kinOLC's drift); ``ideal`` reads the
-plant's true state.
+state (the paper's toolchain, §4.2 suspects it for kinOLC's drift); ``observer`` is a Kalman
+filter on the IMU and the wheel encoders (:mod:`wmds_service.control.observer`); ``ideal``
+reads the plant's true state.
 """
 
 from __future__ import annotations
@@ -27,22 +28,27 @@ from wmds_service.control.allocation import distribute_forces, wheel_loads
 from wmds_service.control.cueing import tilt_target, tilt_track, washout_accel
 from wmds_service.control.layout import CS, REF, C, D
 from wmds_service.control.motion_control import smoothstep, wheel_command
+from wmds_service.control.observer import OBSERVER_WORK, initial_observer_state, observer_step
 
 FloatArray = NDArray[np.float64]
 STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
-CONTROLLER_WORK = 100  # scratch floats of one controller step (no heap allocation per step)
+MC_WORK = 100  # scratch floats of motion control (allocation, wheel loads, forces)
+CONTROLLER_WORK = MC_WORK + OBSERVER_WORK  # scratch of one controller step (no heap per step)
 LOOP_WORK = CONTROLLER_WORK + U.N + D.N  # run_chunk: the controller's scratch, inputs, diagnostics
 STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
 
 
-def initial_controller_state(x0: FloatArray, dt: float) -> FloatArray:
-    """Controller state that starts from the plant's known initial state.
+def initial_controller_state(x0: FloatArray, c: FloatArray) -> FloatArray:
+    """Controller state that starts from the plant's known initial state (``c`` the control
+    vector).
 
-    The estimator integrates the previous step's IMU sample, so it starts one step back:
-    its first update lands exactly on ``x0``.
+    The estimators integrate the previous step's IMU sample, so they start one step back:
+    their first update lands exactly on ``x0``.
     """
+    dt = c[C.DT]
     cs = np.zeros(CS.N)
+    initial_observer_state(cs, x0, dt, c[C.OBS_ACC_BIAS0], c[C.OBS_GYRO_BIAS0])
     cs[CS.PSI_EST] = x0[X.PSI] - x0[X.YAW_RATE] * dt
     cs[CS.VX_EST] = x0[X.VEL_X]
     cs[CS.VY_EST] = x0[X.VEL_Y]
@@ -87,7 +93,8 @@ def controller_step(
     for j in range(CS.N):
         cs_new[j] = cs[j]
 
-    # ---- state source: calculated from the IMU (semi-implicit, like the plant) or ideal
+    # ---- state source: calculated from the IMU (semi-implicit, like the plant), the
+    # observer, or ideal
     psi = cs[CS.PSI_EST]
     cp = math.cos(psi)
     sp = math.sin(psi)
@@ -104,7 +111,10 @@ def controller_step(
     cs_new[CS.VY_EST] = vy_e
     cs_new[CS.PX_EST] = px_e
     cs_new[CS.PY_EST] = py_e
-    if c[C.STATE_SRC] > 0.5:
+    if c[C.STATE_SRC] > 1.5:
+        psi_new, vx_e, vy_e, px_e, py_e, r = observer_step(cs, cs_new, y_meas, c,
+                                                           work[MC_WORK:CONTROLLER_WORK])
+    elif c[C.STATE_SRC] > 0.5:
         psi_new = x_true[X.PSI]
         vx_e = x_true[X.VEL_X]
         vy_e = x_true[X.VEL_Y]
@@ -250,6 +260,9 @@ def controller_step(
     d[D.TILT_X] = tx
     d[D.TILT_Y] = ty
     d[D.UTIL_MAX] = util
+    d[D.VX_EST] = vx_e
+    d[D.VY_EST] = vy_e
+    d[D.PSI_EST] = psi_new
 
 
 @kernel

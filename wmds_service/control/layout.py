@@ -41,7 +41,9 @@ class CS(IntEnum):
     ALLOC_NU = 24  # previous equal-utilisation multipliers (24..26), allocation Newton start
     KAPPA_PREV = 27  # previous slip ratio of the MF slip model per wheel (27..29), Newton start
     MF_JAC = 30  # the MF slip model's tire partials per wheel, 4 each (30..41)
-    N = 42
+    OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
+    OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
+    N = 114
 
 
 class D(IntEnum):
@@ -59,7 +61,10 @@ class D(IntEnum):
     SLIP_DEM = 9  # rad, demanded slip angle per wheel (9..11)
     FZ_EST = 12  # N, Newton wheel-load estimate per wheel (12..14)
     F_DEM = 15  # N, |F_i| demanded per wheel after the cap (15..17)
-    N = 18
+    VX_EST = 18  # m/s, CG velocity the controller used (its state source), earth frame
+    VY_EST = 19
+    PSI_EST = 20  # rad, heading the controller used
+    N = 21
 
 
 class C(IntEnum):
@@ -90,7 +95,7 @@ class C(IntEnum):
     ROOT_TOL = 34
     ROOT_MODE = 35
     ROOT_STEP = 36
-    STATE_SRC = 37  # 0 calculated, 1 ideal
+    STATE_SRC = 37  # 0 calculated, 1 ideal, 2 observer
     CLOSED = 38  # 1: PI feedback on (CLC)
     KP_AX = 39
     KP_AY = 40
@@ -108,4 +113,17 @@ class C(IntEnum):
     V_STOP = 52  # m/s, full scale: braking fades out below this forward speed
     V_LOW = 53  # m/s, below: yaw-orientation feedback and prediction fade, PI leaks
     SLIP_MODEL = 54  # dynamic MC: 0 linear c_alpha (eq. 4), 1 MF 5.2 combined slip
-    N = 55
+    OBS_ACC_STD = 55  # m/s^2, observer: IMU accelerometer noise per sample
+    OBS_GYRO_STD = 56  # rad/s, gyro noise per sample
+    OBS_ACC_WALK = 57  # m/s^2/sqrt(s), accelerometer bias random walk
+    OBS_GYRO_WALK = 58  # rad/s/sqrt(s), gyro bias random walk
+    OBS_ODO_STD = 59  # m/s, rolling-speed measurement noise
+    OBS_ODO_SLIP = 60  # -, plus this fraction of the wheel speed
+    OBS_LAT_STD = 61  # m/s, no-side-slip pseudo-measurement noise
+    OBS_LAT_SLIP = 62  # -, plus this fraction of the wheel speed
+    OBS_ACC_BIAS0 = 63  # m/s^2, initial accelerometer bias uncertainty (std)
+    OBS_GYRO_BIAS0 = 64  # rad/s, initial gyro bias uncertainty (std)
+    R0_TIRE = 65  # m, unloaded tire radius (observer: loaded rolling radius R0 - Fz / kz)
+    K_TIRE = 66  # N/m, tire vertical stiffness
+    OBS_SIDE_SLIP = 67  # 1: the observer uses the no-side-slip pseudo-measurement
+    N = 68

@@ -99,6 +99,23 @@ class MotionControl:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Observer:
+    """Extended Kalman filter on the IMU and wheel encoders (``mc.state_source = 2``)."""
+
+    imu_accel_std_m_s2: float = 0.05
+    imu_gyro_std_rad_s: float = 0.002
+    odometry_std_m_s: float = 0.02
+    odometry_slip_ratio: float = 0.02
+    side_slip_measurement: int = 0
+    lateral_std_m_s: float = 0.05
+    lateral_slip_ratio: float = 0.05
+    initial_accel_bias_std_m_s2: float = 0.0
+    initial_gyro_bias_std_rad_s: float = 0.0
+    accel_bias_walk_m_s2_sqrt_s: float = 0.0
+    gyro_bias_walk_rad_s_sqrt_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PI:
     """PI disturbance rejection (paper §3.4.3, Table 4; Kp = 0)."""
 
@@ -119,11 +136,13 @@ class ControlParams:
     yaw: Yaw = Yaw()
     mc: MotionControl = MotionControl()
     pi: PI = PI()
+    observer: Observer = Observer()
 
 
 CONTROL_SECTIONS: dict[str, type] = {
-    "tilt": Tilt, "washout": Washout, "yaw": Yaw, "mc": MotionControl, "pi": PI}
-STATE_SOURCES = ("calculated", "ideal")
+    "tilt": Tilt, "washout": Washout, "yaw": Yaw, "mc": MotionControl, "pi": PI,
+    "observer": Observer}
+STATE_SOURCES = ("calculated", "ideal", "observer")
 
 
 def control_keys() -> tuple[str, ...]:
@@ -154,8 +173,16 @@ def _validate(p: ControlParams) -> None:
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
     if p.mc.slip_model not in (0, 1):
         raise ParameterError("mc.slip_model", "must be 0 (linear c_alpha, eq. 4) or 1 (MF 5.2)")
-    if p.mc.state_source not in (0, 1):
-        raise ParameterError("mc.state_source", "must be 0 (calculated) or 1 (ideal)")
+    if p.mc.state_source not in (0, 1, 2):
+        raise ParameterError("mc.state_source",
+                             "must be 0 (calculated), 1 (ideal) or 2 (observer)")
+    if p.observer.side_slip_measurement not in (0, 1):
+        raise ParameterError("observer.side_slip_measurement", "must be 0 (off) or 1 (on)")
+    for key in ("observer.imu_accel_std_m_s2", "observer.imu_gyro_std_rad_s",
+                "observer.odometry_std_m_s", "observer.lateral_std_m_s"):
+        sec, name = key.split(".")
+        if getattr(getattr(p, sec), name) <= 0:
+            raise ParameterError(key, "must be > 0")
     if p.tilt.max_angle_rad >= 0.6:
         raise ParameterError("tilt.max_angle_rad", "must be < 0.6 rad")
 
@@ -219,6 +246,21 @@ def build_control_vector(
     c[C.V_STOP] = control.mc.stop_speed_m_s
     c[C.V_LOW] = control.mc.low_speed_m_s
     c[C.SLIP_MODEL] = control.mc.slip_model
+    ob = control.observer
+    c[C.OBS_ACC_STD] = ob.imu_accel_std_m_s2
+    c[C.OBS_GYRO_STD] = ob.imu_gyro_std_rad_s
+    c[C.OBS_ACC_WALK] = ob.accel_bias_walk_m_s2_sqrt_s
+    c[C.OBS_GYRO_WALK] = ob.gyro_bias_walk_rad_s_sqrt_s
+    c[C.OBS_ODO_STD] = ob.odometry_std_m_s
+    c[C.OBS_ODO_SLIP] = ob.odometry_slip_ratio
+    c[C.OBS_SIDE_SLIP] = ob.side_slip_measurement
+    c[C.OBS_LAT_STD] = ob.lateral_std_m_s
+    c[C.OBS_LAT_SLIP] = ob.lateral_slip_ratio
+    c[C.OBS_ACC_BIAS0] = ob.initial_accel_bias_std_m_s2
+    c[C.OBS_GYRO_BIAS0] = ob.initial_gyro_bias_std_rad_s
+    tire_ = load_plant_tire(plant)
+    c[C.R0_TIRE] = tire_.unloaded_radius_m
+    c[C.K_TIRE] = tire_.vertical_stiffness_n_m
     tire = load_plant_tire(plant)
     c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
                     else 0.0)
