@@ -13,7 +13,7 @@ from plant._jit import kernel
 from plant.layout import X, Y
 from wmds_service.control.layout import D
 from wmds_service.scenarios.path_reference import reference_quality
-from wmds_service.simulation import SimulationResult
+from wmds_service.simulation import SimulationResult, column
 
 FloatArray = NDArray[np.float64]
 MAX_LAG_S = 0.5  # search window of the cross-correlation latency
@@ -78,12 +78,12 @@ def _hull_area_sorted(x: FloatArray, y: FloatArray, chain: NDArray[np.int64]) ->
     n = x.shape[0]
     k = 0
     for half in range(2):  # lower hull left to right, then upper hull right to left
-        start = k + 1
+        keep = 2 if half == 0 else k + 1  # the upper hull never pops into the lower one
         for j in range(n):
             i = j if half == 0 else n - 1 - j
             if half == 1 and j == 0:
                 continue  # the last point already closes the lower hull
-            while k >= max(2, start if half == 1 else 2):
+            while k >= keep:
                 a = chain[k - 2]
                 b = chain[k - 1]
                 if (x[b] - x[a]) * (y[i] - y[a]) - (y[b] - y[a]) * (x[i] - x[a]) > 0.0:
@@ -102,15 +102,10 @@ def _hull_area_sorted(x: FloatArray, y: FloatArray, chain: NDArray[np.int64]) ->
     return 0.5 * abs(area)
 
 
-def _column(a: NDArray[np.floating], j: int) -> FloatArray:
-    """One recorded signal as float64 (sums and differences of a float32 record)."""
-    return a[:, j].astype(np.float64)
-
-
 def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[str, Any]:
     """Hall floor the run needs: extent, distance from the start, hull area, path, tilt."""
-    px = _column(result.states, X.POS_X)
-    py = _column(result.states, X.POS_Y)
+    px = column(result.states, X.POS_X)
+    py = column(result.states, X.POS_Y)
     px -= px[0]
     py -= py[0]
     dist = np.hypot(px, py)
@@ -134,8 +129,8 @@ def tracking(result: SimulationResult) -> dict[str, float]:
     washout off the WMDS drives the maneuver at full scale, so this measures drift."""
     n = result.n_steps
     ref = result.reference
-    px = _column(result.states, X.POS_X)
-    py = _column(result.states, X.POS_Y)
+    px = column(result.states, X.POS_X)
+    py = column(result.states, X.POS_Y)
     px = px[1:] - px[0]
     py = py[1:] - py[0]
     dev = np.hypot(px - (ref.x_m[1:n + 1] - ref.x_m[0]), py - (ref.y_m[1:n + 1] - ref.y_m[0]))

@@ -36,6 +36,12 @@ DEFAULT_CHUNK_STEPS = 500
 RECORD_DTYPE = np.float32  # recorded signals: 7 significant digits, half the memory of float64
 
 
+def column(a: NDArray[np.floating], j: int) -> FloatArray:
+    """Column ``j`` of a recorded array as float64, whatever the record's type (sums and
+    differences of a float32 record are taken in float64)."""
+    return a[:, j].astype(np.float64)
+
+
 @dataclass(frozen=True, slots=True)
 class SimulationResult:
     """One run: the time grid, the recorded arrays (named indices in the layouts; float32
@@ -64,13 +70,9 @@ class SimulationResult:
         g = GRAVITY_M_S2
         y = self.outputs[rows]
         d = self.diagnostics[rows]
-
-        def col(a: np.ndarray, j: int) -> FloatArray:
-            return a[:, j].astype(np.float64)  # float64 whatever the record's type
-
-        ax = col(y, Y.AX_TRUE) + g * np.sin(col(d, D.TILT_X))
-        ay = col(y, Y.AY_TRUE) + g * np.sin(col(d, D.TILT_Y))
-        return ax, ay, col(y, Y.YAW_ACC_TRUE)
+        ax = column(y, Y.AX_TRUE) + g * np.sin(column(d, D.TILT_X))
+        ay = column(y, Y.AY_TRUE) + g * np.sin(column(d, D.TILT_Y))
+        return ax, ay, column(y, Y.YAW_ACC_TRUE)
 
 
 def params_hash(plant: PlantParams, control: ControlParams, setup: Setup) -> str:

@@ -258,10 +258,9 @@ def build_control_vector(
     c[C.OBS_LAT_SLIP] = ob.lateral_slip_ratio
     c[C.OBS_ACC_BIAS0] = ob.initial_accel_bias_std_m_s2
     c[C.OBS_GYRO_BIAS0] = ob.initial_gyro_bias_std_rad_s
-    tire_ = load_plant_tire(plant)
-    c[C.R0_TIRE] = tire_.unloaded_radius_m
-    c[C.K_TIRE] = tire_.vertical_stiffness_n_m
     tire = load_plant_tire(plant)
+    c[C.R0_TIRE] = tire.unloaded_radius_m
+    c[C.K_TIRE] = tire.vertical_stiffness_n_m
     c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
                     else 0.0)
     c[C.CLOSED] = 1.0 if setup.closed_loop else 0.0
