@@ -162,21 +162,15 @@ def test_wheel_loads_from_control_vector_match(plant: PlantParams, control: Cont
 
 
 # --------------------------------------------------------------------------- allocation
-def test_allocation_residual_translation_and_moderate_yaw() -> None:
+@pytest.mark.parametrize(("n", "seed", "yaw_ratio", "label"), [
+    (2000, 1, (0.0, 0.1), "|mz| <= 0.1 |F| R"), (1000, 2, (0.1, 1.5), "yaw-dominated")])
+def test_allocation_residual(n: int, seed: int, yaw_ratio: tuple[float, float],
+                             label: str) -> None:
     worst = 0.0
-    for _, _, fx, fy, mz, fz in _random_demands(2000, seed=1, yaw_ratio=(0.0, 0.1)):
+    for _, _, fx, fy, mz, fz in _random_demands(n, seed=seed, yaw_ratio=yaw_ratio):
         _, f = _allocate(fx, fy, mz, fz)
         worst = max(worst, float(np.abs(_residual(f, fx, fy, mz)).max()))
-    print(f"allocation residual, |mz| <= 0.1 |F| R: max {worst:.2e} N (N m)")
-    assert worst < 1e-9
-
-
-def test_allocation_residual_large_yaw() -> None:
-    worst = 0.0
-    for _, _, fx, fy, mz, fz in _random_demands(1000, seed=2, yaw_ratio=(0.1, 1.5)):
-        _, f = _allocate(fx, fy, mz, fz)
-        worst = max(worst, float(np.abs(_residual(f, fx, fy, mz)).max()))
-    print(f"allocation residual, yaw-dominated: max {worst:.2e} N (N m)")
+    print(f"allocation residual, {label}: max {worst:.2e} N (N m)")
     assert worst < 1e-9
 
 
