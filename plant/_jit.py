@@ -6,9 +6,15 @@ with :func:`kernel`. The wrapper compiles it with numba (``nopython``, cached on
 plain Python. Tests run both paths and compare them.
 
 numba's on-disk cache of a function is not invalidated when a kernel it calls, defined in
-another file, changes. So the cache directory is keyed by a hash of all kernel sources
-(``plant/`` and ``wmds_service/control/``): any edit gives a fresh cache, and a second
-process with unchanged sources pays no compile.
+another file, changes. So each kernel is cached in a directory keyed by a hash of the
+sources of its layer and every layer below it: ``plant`` registers itself here, and a layer
+above that holds kernels registers its directory with :func:`register_kernel_sources` (in
+its package ``__init__``, before its kernels are defined; registration order is layer
+order). A kernel outside every registered directory is keyed by all of them. ``plant``
+names nothing above it.
+An edit anywhere in a kernel's layer or below gives it a fresh cache; a second process with
+unchanged sources pays no compile. The base directory is ``$NUMBA_CACHE_DIR`` when set,
+else ``$XDG_CACHE_HOME/wmds/numba`` (``~/.cache/wmds/numba``).
 
 Kernels run without numba's reference counting (see :func:`kernel`); the few that allocate
 are marked :func:`allocating_kernel`.
@@ -27,29 +33,50 @@ F = TypeVar("F", bound=Callable[..., object])
 
 JIT_ENABLED: bool = os.environ.get("WMDS_NO_JIT", "0") not in ("1", "true", "yes")
 
-_ROOT = Path(__file__).resolve().parents[1]
-_KERNEL_DIRS = (_ROOT / "plant", _ROOT / "wmds_service" / "control")
+_kernel_dirs: list[Path] = [Path(__file__).resolve().parent]  # plant/, then the layers above
+_hashes: dict[tuple[Path, ...], str] = {}
+_numba_prepared = False
 
 
-def kernel_source_hash() -> str:
-    """sha256 (first 16 hex digits) over the sources of every compiled kernel."""
-    h = hashlib.sha256()
-    for d in _KERNEL_DIRS:
-        for path in sorted(d.rglob("*.py")):
-            h.update(path.name.encode())
-            h.update(path.read_bytes())
-    return h.hexdigest()[:16]
+def register_kernel_sources(directory: Path | str) -> None:
+    """Declare that ``directory`` (a package of a layer above ``plant``) holds kernels: the
+    kernels defined from now on are cached under a key that covers its ``*.py`` files too."""
+    d = Path(directory).resolve()
+    if d not in _kernel_dirs:
+        _kernel_dirs.append(d)
 
 
-def _configure_cache() -> None:
-    if "NUMBA_CACHE_DIR" in os.environ and not os.environ.get("WMDS_NUMBA_CACHE_KEYED"):
-        return  # the user chose a cache directory
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wmds" / "numba"
-    os.environ["NUMBA_CACHE_DIR"] = str(base / kernel_source_hash())
-    os.environ["WMDS_NUMBA_CACHE_KEYED"] = "1"
-    import numba.core.config
+def _layers_of(source_file: str | None) -> tuple[Path, ...]:
+    """The registered layers a kernel defined in ``source_file`` may call into: its own and
+    those registered before it (all of them for a file outside every registered layer)."""
+    if source_file is not None:
+        path = Path(source_file).resolve()
+        for n, d in enumerate(_kernel_dirs):
+            if path.is_relative_to(d):
+                return tuple(_kernel_dirs[:n + 1])
+    return tuple(_kernel_dirs)
 
-    numba.core.config.reload_config()
+
+def kernel_source_hash(source_file: str | None = None) -> str:
+    """sha256 (first 16 hex digits) over the sources of the kernel layers that a kernel in
+    ``source_file`` depends on (default: every registered layer)."""
+    key = _layers_of(source_file)
+    if key not in _hashes:
+        h = hashlib.sha256()
+        for d in key:
+            for path in sorted(d.rglob("*.py")):
+                h.update(path.relative_to(d).as_posix().encode())
+                h.update(path.read_bytes())
+        _hashes[key] = h.hexdigest()[:16]
+    return _hashes[key]
+
+
+def kernel_cache_dir(source_file: str | None = None) -> Path:
+    """Where a kernel defined in ``source_file`` is cached (see the module docstring)."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    base = Path(env) if env else Path(
+        os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wmds" / "numba"
+    return base / kernel_source_hash(source_file)
 
 
 def _skip_blas_probe() -> None:
@@ -71,21 +98,28 @@ def _skip_blas_probe() -> None:
         del sys.modules[blocked]
 
 
-if JIT_ENABLED:
-    _configure_cache()
-    _skip_blas_probe()
-
-
 def _compile(func: F, *, refcounted: bool) -> F:
+    global _numba_prepared
     if not JIT_ENABLED:
         return func
     import numba
+    import numba.core.config
 
+    if not _numba_prepared:
+        _skip_blas_probe()
+        _numba_prepared = True
     njit: Any = numba.njit  # its stubs do not list the private _nrt option
-    # nogil: a kernel touches no Python object, so other threads (a sweep's feeder, the
-    # service) run while it computes
-    return njit(cache=True, error_model="numpy", nogil=True,  # type: ignore[no-any-return]
-                _nrt=refcounted)(func)
+    # numba reads its cache directory when the dispatcher is made: set it for this kernel only
+    config: Any = numba.core.config
+    saved = config.CACHE_DIR
+    config.CACHE_DIR = str(kernel_cache_dir(func.__code__.co_filename))
+    try:
+        # nogil: a kernel touches no Python object, so other threads (a sweep's feeder, the
+        # service) run while it computes
+        return njit(cache=True, error_model="numpy", nogil=True,  # type: ignore[no-any-return]
+                    _nrt=refcounted)(func)
+    finally:
+        config.CACHE_DIR = saved
 
 
 def kernel(func: F) -> F:

@@ -41,6 +41,22 @@ class X(IntEnum):
     N = 48
 
 
+class A(IntEnum):
+    """Accelerations of the plant's mechanical degrees of freedom, what the model gives the
+    integrator (:mod:`plant.integrator`) for one step."""
+
+    VEL_X = 0  # m/s^2, CG acceleration, earth frame
+    VEL_Y = 1
+    YAW = 2  # rad/s^2, platform yaw acceleration
+    OMEGA = 3  # rad/s^2, wheel spin (3..5)
+    STEER = 6  # rad/s^2, steer acceleration relative to the platform (6..8)
+    ZU = 9  # m/s^2, unsprung vertical (9..11)
+    HEAVE = 12  # m/s^2, sprung body
+    ROLL = 13  # rad/s^2
+    PITCH = 14  # rad/s^2
+    N = 15
+
+
 class U(IntEnum):
     """Plant inputs per step (the paper's CarMaker interface, §3.3.5)."""
 

@@ -1,6 +1,10 @@
 """The virtual WMDS prototype: one fixed step of the plant as a pure kernel.
 
-Replaces the paper's CarMaker multibody model (§3.3). Model content (SPEC §2):
+Replaces the paper's CarMaker multibody model (§3.3). ``plant_step`` chains one kernel per
+block: vertical/suspension (:mod:`plant.suspension`), tire transients and contact forces
+(:mod:`plant.tire_transient`), drive and steer units (:mod:`plant.wheel_unit`), platform body
+(:mod:`plant.body`), sensors (:mod:`plant.sensors`); the integrator
+(:mod:`plant.integrator`) is kept apart. Model content (SPEC §2):
 
 * Planar rigid platform (x, y, psi) carrying the total mass (1200 kg) and the yaw inertia of
   the wheel point masses (945 kg m², Table 2); each steer unit adds its own 1.09 kg m².
@@ -36,17 +40,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plant._jit import allocating_kernel, kernel
-from plant.layout import N_WHEELS, NOISE, P, U, X, Y
+from plant.body import platform_acc
+from plant.integrator import semi_implicit_euler
+from plant.layout import N_WHEELS, A, P, X, Y
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
-from plant.smooth import smooth_sign
-from plant.tire import mf52_forces, relaxation_lengths, rolling_resistance_moment
+from plant.sensors import encoder_output, imu_outputs
+from plant.suspension import corner_vertical, sprung_body_acc
+from plant.tire import mf52_forces
+from plant.tire_transient import contact_forces, low_speed_fade, transient_slips
+from plant.wheel_unit import drive_unit, steer_unit
 
 FloatArray = NDArray[np.float64]
-
-SLIP_STATE_LIMIT = 1.5  # |kappa'|, |alpha'| bound (the .tir KPU/ALP ranges are +-1.5)
-MIN_RELAXATION_M = 1e-3  # keeps the implicit relaxation update defined for a lifted wheel
-BEARING_RATE_SCALE_RAD_S = 0.01  # tanh width of the steer bearing Coulomb friction
 
 
 def build_plant_vector(params: PlantParams) -> FloatArray:
@@ -170,43 +175,17 @@ def free_rolling_slips(tp: FloatArray, fz: float, vx: float) -> tuple[float, flo
     return kappa, alpha
 
 
-@kernel
-def _smooth_fade(speed: float, v_fade: float) -> float:
-    """1 at standstill, 0 from ``v_fade`` on, raised cosine in between (C1-smooth)."""
-    if speed >= v_fade:
-        return 0.0
-    return 0.5 * (1.0 + math.cos(math.pi * speed / v_fade))
-
-
-@kernel
-def _clip(v: float, lo: float, hi: float) -> float:
-    return lo if v < lo else (hi if v > hi else v)
-
-
-@kernel
-def _current_loop(
-    i_ref: float, i: float, v_int: float, emf: float, r: float, decay: float,
-    kp: float, ki: float, vbus: float, dt: float,
-) -> tuple[float, float, float]:
-    """PI current loop with back-EMF feed-forward, voltage limit and conditional integration,
-    then the exact solution of L di/dt = v - R i - emf over one step (``decay`` =
-    exp(-R dt / L)). Returns (new current, new integrator, applied voltage)."""
-    err = i_ref - i
-    v_unsat = kp * err + v_int + emf
-    v = _clip(v_unsat, -vbus, vbus)
-    if v == v_unsat or (err * (v_unsat - v)) < 0.0:
-        v_int = v_int + ki * err * dt
-    a = decay
-    i_new = a * i + (1.0 - a) * (v - emf) / r
-    return i_new, v_int, v
+PLANT_WORK = A.N + N_WHEELS  # scratch floats of plant_step: accelerations, steer-unit ones
 
 
 @kernel
 def plant_step(
     x: FloatArray, u: FloatArray, noise: FloatArray, p: FloatArray, tp: FloatArray,
-    x_new: FloatArray, y: FloatArray,
+    x_new: FloatArray, y: FloatArray, work: FloatArray,
 ) -> None:
-    """Advance the plant by one step ``p[P.DT]``.
+    """Advance the plant by one step ``p[P.DT]``: the model's blocks give the accelerations
+    of the mechanical degrees of freedom (and discretise their own first-order states), then
+    :func:`plant.integrator.semi_implicit_euler` advances the mechanics.
 
     Parameters
     ----------
@@ -224,9 +203,13 @@ def plant_step(
         Receives the state at the end of the step (may not alias ``x``).
     y : (Y.N,) float64
         Receives the outputs of this step (:class:`plant.layout.Y`).
+    work : (PLANT_WORK,) float64
+        Scratch.
     """
     dt = p[P.DT]
     g = p[P.GRAVITY]
+    acc = work[0:A.N]
+    steer_acc_abs = work[A.N:A.N + N_WHEELS]
     psi = x[X.PSI]
     cpsi = math.cos(psi)
     spsi = math.sin(psi)
@@ -238,32 +221,19 @@ def plant_step(
     fbx_sum = 0.0
     fby_sum = 0.0
     mz_platform = 0.0
-    m_s = p[P.M_SPRUNG]
-    m_u = p[P.M_UNSPRUNG]
-    fs0 = m_s * g / 3.0  # static body-spring force per corner
-    ft0 = p[P.FZ_STATIC]  # static tire load per wheel
     heave_force = 0.0
     roll_moment = 0.0
     pitch_moment = 0.0
-
     for i in range(N_WHEELS):
         wx = p[P.WHEEL_X + i]
         wy = p[P.WHEEL_Y + i]
-        # ---- vertical: body spring between body corner and unsprung mass, tire below
-        zb = x[X.HEAVE] + wy * x[X.ROLL] - wx * x[X.PITCH]
-        zbd = x[X.HEAVE_RATE] + wy * x[X.ROLL_RATE] - wx * x[X.PITCH_RATE]
-        zu = x[X.ZU + i]
-        zud = x[X.ZU_RATE + i]
-        f_spring = fs0 + p[P.K_BODY] * (zu - zb) + p[P.C_BODY] * (zud - zbd)
-        fz = ft0 - p[P.K_TIRE] * zu - p[P.C_TIRE] * zud
-        if fz < 0.0:
-            fz = 0.0
+        f_spring, fz, zu_acc = corner_vertical(x, p, i, g)
+        acc[A.ZU + i] = zu_acc
         heave_force += f_spring
         roll_moment += f_spring * wy
         pitch_moment -= f_spring * wx
-        zu_acc = (fz - f_spring - m_u * g) / m_u
 
-        # ---- wheel kinematics: contact-point velocity in the wheel frame
+        # contact-point velocity in the wheel frame
         delta = x[X.DELTA + i]
         cd = math.cos(delta)
         sd = math.sin(delta)
@@ -274,93 +244,28 @@ def plant_step(
         r_loaded = p[P.R0] - fz / p[P.K_TIRE]
         if r_loaded < 0.5 * p[P.R0]:
             r_loaded = 0.5 * p[P.R0]
-        omega = x[X.OMEGA + i]
-        vsx = vcx - omega * r_loaded
+        vsx = vcx - x[X.OMEGA + i] * r_loaded
 
-        # ---- transient slip: sigma d(s)/dt + |Vx| s = slip velocity, implicit update
-        sig_k, sig_a = relaxation_lengths(tp, fz)
-        if sig_k < MIN_RELAXATION_M:
-            sig_k = MIN_RELAXATION_M
-        if sig_a < MIN_RELAXATION_M:
-            sig_a = MIN_RELAXATION_M
-        avx = abs(vcx)
-        kappa_t = (sig_k * x[X.KAPPA_T + i] / dt - vsx) / (sig_k / dt + avx)
-        alpha_t = (sig_a * x[X.ALPHA_T + i] / dt + vcy) / (sig_a / dt + avx)
-        kappa_t = _clip(kappa_t, -SLIP_STATE_LIMIT, SLIP_STATE_LIMIT)
-        alpha_t = _clip(alpha_t, -SLIP_STATE_LIMIT, SLIP_STATE_LIMIT)
+        kappa_t, alpha_t = transient_slips(tp, fz, x[X.KAPPA_T + i], x[X.ALPHA_T + i], vcx,
+                                           vsx, vcy, dt)
         x_new[X.KAPPA_T + i] = kappa_t
         x_new[X.ALPHA_T + i] = alpha_t
+        fade = low_speed_fade(abs(vcx), p[P.V_FADE])  # low-speed treatment weight
+        fx, fy, mz, my = contact_forces(p, tp, fz, kappa_t, alpha_t, vcx, vsx, vcy, fade)
+        hub_torque, omega_dot, drive_power = drive_unit(x, u, p, i, fx, my, r_loaded, x_new)
+        acc[A.OMEGA + i] = omega_dot
+        steer_torque, steer_reaction, steer_acc, steer_power = steer_unit(
+            x, u, p, i, mz, fz, fade, x_new)
+        steer_acc_abs[i] = steer_acc
+        mz_platform += steer_reaction
 
-        # ---- tire forces (wheel frame, ISO-W)
-        fade = _smooth_fade(avx, p[P.V_FADE])  # low-speed treatment weight
-        if fz > 0.0:
-            fx, fy, mz = mf52_forces(tp, fz, kappa_t, alpha_t, 0.0, vcx)
-            my = rolling_resistance_moment(tp, fz, fx, vcx)
-            load = fz / ft0 if fz < ft0 else 1.0
-            w = fade * load
-            fx -= p[P.C_LOW_X] * w * vsx
-            fy -= p[P.C_LOW_Y] * w * vcy
-        else:
-            fx = 0.0
-            fy = 0.0
-            mz = 0.0
-            my = 0.0
-            w = 0.0
-
-        # ---- drive motor (current loop) and wheel spin
-        gear_d = p[P.D_GEAR]
-        kt_d = p[P.D_KT]
-        i_ref = _clip(u[U.HUB_TORQUE + i] / (gear_d * kt_d), -p[P.D_IMAX], p[P.D_IMAX])
-        i_d = x[X.I_DRIVE + i]
-        hub_torque = gear_d * kt_d * i_d
-        emf_d = kt_d * gear_d * omega
-        i_d_new, vi_d, v_d = _current_loop(
-            i_ref, i_d, x[X.VI_DRIVE + i], emf_d, p[P.D_R], p[P.D_DECAY],
-            p[P.D_KP], p[P.D_KI], p[P.D_VBUS], dt)
-        x_new[X.I_DRIVE + i] = i_d_new
-        x_new[X.VI_DRIVE + i] = vi_d
-        omega_dot = (hub_torque + my - fx * r_loaded) / p[P.J_WHEEL]
-        x_new[X.OMEGA + i] = omega + omega_dot * dt
-
-        # ---- steer servo (PID, derivative on measured rate), steer motor, steer unit
-        ddot = x[X.DELTA_RATE + i]
-        err = u[U.STEER_ANGLE + i] - delta
-        gear_s = p[P.S_GEAR]
-        kt_s = p[P.S_KT]
-        tau_max = gear_s * kt_s * p[P.S_IMAX]
-        integ = x[X.SERVO_INT + i] + err * dt
-        if p[P.SERVO_KI] * abs(integ) > tau_max:
-            integ = math.copysign(tau_max / p[P.SERVO_KI], integ)
-        x_new[X.SERVO_INT + i] = integ
-        tau_dem = p[P.SERVO_KP] * err + p[P.SERVO_KI] * integ - p[P.SERVO_KD] * ddot
-        is_ref = _clip(tau_dem / (gear_s * kt_s), -p[P.S_IMAX], p[P.S_IMAX])
-        i_s = x[X.I_STEER + i]
-        steer_torque = gear_s * kt_s * i_s
-        emf_s = kt_s * gear_s * ddot
-        i_s_new, vi_s, v_s = _current_loop(
-            is_ref, i_s, x[X.VI_STEER + i], emf_s, p[P.S_R], p[P.S_DECAY],
-            p[P.S_KP], p[P.S_KI], p[P.S_VBUS], dt)
-        x_new[X.I_STEER + i] = i_s_new
-        x_new[X.VI_STEER + i] = vi_s
-        tau_bearing = p[P.BEAR_COULOMB] * smooth_sign(ddot / BEARING_RATE_SCALE_RAD_S) + (
-            p[P.BEAR_VISCOUS] * ddot)
-        # bore torque: the patch turning on the ground at (near) standstill
-        m_bore = 0.0
-        if fade > 0.0:
-            m_bore = -p[P.BORE_RADIUS] * fz * smooth_sign((r + ddot) / p[P.BORE_RATE]) * fade
-        # J_s (psi_dd + delta_dd) = tau_m - tau_bearing + Mz + M_bore; psi_dd added below
-        # absolute steer-unit acceleration, parked in x_new until psi_dd is known
-        x_new[X.DELTA_RATE + i] = (steer_torque - tau_bearing + mz + m_bore) / p[P.J_STEER]
-        mz_platform -= steer_torque - tau_bearing
-
-        # ---- forces into the platform frame
+        # forces into the platform frame
         fbx = cd * fx - sd * fy
         fby = sd * fx + cd * fy
         fbx_sum += fbx
         fby_sum += fby
         mz_platform += wx * fby - wy * fbx
 
-        # outputs per wheel
         y[Y.FZ + i] = fz
         y[Y.FX + i] = fx
         y[Y.FY + i] = fy
@@ -369,61 +274,25 @@ def plant_step(
         y[Y.ALPHA + i] = alpha_t
         y[Y.HUB_TORQUE + i] = hub_torque
         y[Y.STEER_TORQUE + i] = steer_torque
-        y[Y.DRIVE_POWER + i] = v_d * i_d
-        y[Y.STEER_POWER + i] = v_s * i_s
-        y[Y.WHEEL_SPEED + i] = omega + p[P.ENC_STD] * noise[NOISE.ENCODER + i]
+        y[Y.DRIVE_POWER + i] = drive_power
+        y[Y.STEER_POWER + i] = steer_power
+        y[Y.WHEEL_SPEED + i] = encoder_output(p, noise, i, x[X.OMEGA + i])
         y[Y.STEER_ANGLE + i] = delta
 
-        # unsprung vertical (semi-implicit)
-        zud_new = zud + zu_acc * dt
-        x_new[X.ZU_RATE + i] = zud_new
-        x_new[X.ZU + i] = zu + zud_new * dt
-
-    # ---- planar platform
-    m = p[P.MASS]
-    axb = fbx_sum / m
-    ayb = fby_sum / m
-    psi_dd = mz_platform / p[P.IZZ_PLATFORM]
-    ax_e = cpsi * axb - spsi * ayb
-    ay_e = spsi * axb + cpsi * ayb
-    vx_new = x[X.VEL_X] + ax_e * dt
-    vy_new = x[X.VEL_Y] + ay_e * dt
-    r_new = r + psi_dd * dt
-    x_new[X.VEL_X] = vx_new
-    x_new[X.VEL_Y] = vy_new
-    x_new[X.YAW_RATE] = r_new
-    x_new[X.POS_X] = x[X.POS_X] + vx_new * dt
-    x_new[X.POS_Y] = x[X.POS_Y] + vy_new * dt
-    x_new[X.PSI] = psi + r_new * dt
+    axb, ayb, psi_dd, ax_e, ay_e = platform_acc(p, cpsi, spsi, fbx_sum, fby_sum, mz_platform)
+    acc[A.VEL_X] = ax_e
+    acc[A.VEL_Y] = ay_e
+    acc[A.YAW] = psi_dd
     for i in range(N_WHEELS):
-        dd_new = x[X.DELTA_RATE + i] + (x_new[X.DELTA_RATE + i] - psi_dd) * dt
-        x_new[X.DELTA_RATE + i] = dd_new
-        x_new[X.DELTA + i] = x[X.DELTA + i] + dd_new * dt
-
-    # ---- sprung body: heave, roll, pitch (horizontal forces act at ground level)
-    h_cg = p[P.H_CG]
-    gm = m_s * g * p[P.H_SPRUNG]
-    heave_acc = (heave_force - m_s * g) / m_s
-    roll_acc = (roll_moment + h_cg * fby_sum + gm * x[X.ROLL]) / p[P.I_ROLL]
-    pitch_acc = (pitch_moment - h_cg * fbx_sum + gm * x[X.PITCH]) / p[P.I_ROLL]
-    hr = x[X.HEAVE_RATE] + heave_acc * dt
-    rr = x[X.ROLL_RATE] + roll_acc * dt
-    pr = x[X.PITCH_RATE] + pitch_acc * dt
-    x_new[X.HEAVE_RATE] = hr
-    x_new[X.ROLL_RATE] = rr
-    x_new[X.PITCH_RATE] = pr
-    x_new[X.HEAVE] = x[X.HEAVE] + hr * dt
-    x_new[X.ROLL] = x[X.ROLL] + rr * dt
-    x_new[X.PITCH] = x[X.PITCH] + pr * dt
-
-    # ---- sensors and true accelerations
-    y[Y.AX_TRUE] = axb
-    y[Y.AY_TRUE] = ayb
-    y[Y.YAW_ACC_TRUE] = psi_dd
-    y[Y.IMU_AX] = axb + p[P.ACC_BIAS_X] + p[P.ACC_STD] * noise[NOISE.IMU_AX]
-    y[Y.IMU_AY] = ayb + p[P.ACC_BIAS_Y] + p[P.ACC_STD] * noise[NOISE.IMU_AY]
-    y[Y.IMU_YAW_RATE] = r + p[P.GYRO_BIAS] + p[P.GYRO_STD] * noise[NOISE.IMU_YAW_RATE]
-    y[Y.IMU_YAW_ACC] = psi_dd + p[P.YAWACC_STD] * noise[NOISE.IMU_YAW_ACC]
+        # J_s (psi_dd + delta_dd) = tau_m - tau_bearing + Mz + M_bore
+        acc[A.STEER + i] = steer_acc_abs[i] - psi_dd
+    heave_acc, roll_acc, pitch_acc = sprung_body_acc(x, p, g, heave_force, roll_moment,
+                                                     pitch_moment, fbx_sum, fby_sum)
+    acc[A.HEAVE] = heave_acc
+    acc[A.ROLL] = roll_acc
+    acc[A.PITCH] = pitch_acc
+    semi_implicit_euler(x, acc, dt, x_new)
+    imu_outputs(p, noise, axb, ayb, r, psi_dd, y)
 
 
 @allocating_kernel
@@ -435,7 +304,8 @@ def run_plant(
     n = u_seq.shape[0]
     xs = np.empty((n + 1, x0.shape[0]))
     ys = np.empty((n, Y.N))
+    work = np.empty(PLANT_WORK)
     xs[0] = x0
     for k in range(n):
-        plant_step(xs[k], u_seq[k], noise_seq[k], p, tp, xs[k + 1], ys[k])
+        plant_step(xs[k], u_seq[k], noise_seq[k], p, tp, xs[k + 1], ys[k], work)
     return xs, ys

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 from pathlib import Path
 
 from plant.params import ParameterError, PlantParams
@@ -22,7 +23,8 @@ def tire_path(name: str) -> Path:
 
 
 @functools.lru_cache(maxsize=32)
-def _load(path: str, ky_scale: float, mu_scale: float) -> TireParameters:
+def _load(digest: str, path: str, ky_scale: float, mu_scale: float) -> TireParameters:
+    # keyed by the file's content (``digest``): an edited file at the same path is read anew
     tire = read_tir(path)
     return with_scaling(
         tire,
@@ -35,8 +37,10 @@ def _load(path: str, ky_scale: float, mu_scale: float) -> TireParameters:
 def load_plant_tire(params: PlantParams) -> TireParameters:
     """The plant tire: ``tire.file`` with LKY scaled by ``tire.cornering_stiffness_scale`` and
     LMUX, LMUY by ``tire.friction_scale`` (paper §4.3 changes the plant tire's stiffness)."""
+    path = tire_path(params.tire.file)
     return _load(
-        str(tire_path(params.tire.file)),
+        hashlib.sha256(path.read_bytes()).hexdigest(),
+        str(path),
         params.tire.cornering_stiffness_scale,
         params.tire.friction_scale,
     )

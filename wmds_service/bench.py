@@ -70,13 +70,13 @@ def _tire_loop(
 @kernel
 def _plant_loop(
     xs: FloatArray, us: FloatArray, noise: FloatArray, pp: FloatArray, tp: FloatArray,
-    x_new: FloatArray, y: FloatArray,
+    x_new: FloatArray, y: FloatArray, work: FloatArray,
 ) -> float:
     """Call :func:`plant_step` on every recorded (state, input) pair of a run (``x_new``,
-    ``y``: scratch rows)."""
+    ``y``, ``work``: scratch)."""
     acc = 0.0
     for k in range(us.shape[0]):
-        plant_step(xs[k], us[k], noise[k], pp, tp, x_new, y)
+        plant_step(xs[k], us[k], noise[k], pp, tp, x_new, y, work)
         acc += x_new[0]
     return acc
 
@@ -180,7 +180,6 @@ def fresh_process_compile(scenario: str, setup: str) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="wmds-bench-numba-") as cache:
         env = dict(os.environ)
         env["NUMBA_CACHE_DIR"] = cache
-        env.pop("WMDS_NUMBA_CACHE_KEYED", None)  # the children keep the directory given
         cold = _run_child(["compile", scenario, setup], env)
         warm = _run_child(["compile", scenario, setup], env)
     return {"compile_cold_s": cold["first_call_s"], "compile_cold_cache_hit": cold["cache_hit"],
@@ -283,20 +282,14 @@ def run_bench(
                 if rss else {})
 
     from plant.layout import U, X, Y
-    from plant.model import build_plant_vector
-    from plant.plant_tire import load_plant_tire
-    from wmds_service.control.closed_loop import (
-        CONTROLLER_WORK,
-        initial_controller_state,
-        initial_outputs,
-        run_chunk,
-    )
+    from plant.model import PLANT_WORK
+    from wmds_service.control.closed_loop import CW, run_chunk
     from wmds_service.control.layout import D
-    from wmds_service.control.params import build_control_vector, get_setup
+    from wmds_service.control.params import get_setup
     from wmds_service.metrics import compute_metrics
     from wmds_service.outputs import write_mcap, write_plots
     from wmds_service.runner import job_reference, prepare_job
-    from wmds_service.simulation import reference_array, sensor_noise, simulate
+    from wmds_service.simulation import build_loop, reference_array, sensor_noise, simulate
 
     job = prepare_job(scenario, setup, duration_s, params)
     ref = job_reference(job)
@@ -318,17 +311,15 @@ def run_bench(
     # ---- components over the run's recorded inputs (a float64 record of the same run, so
     # that the replays retrace it exactly)
     full = simulate(ref, st, plant, control, record_dtype=np.float64)
-    pp = build_plant_vector(plant)
-    tp = load_plant_tire(plant).as_array()
-    cv = build_control_vector(control, plant, st)
+    loop = build_loop(ref, st, plant, control)  # what simulate() ran on
+    pp, tp, cv = loop.plant_vector, loop.tire_vector, loop.control_vector
     xs = np.ascontiguousarray(full.states)
     us = np.ascontiguousarray(full.inputs)
     ys = np.ascontiguousarray(full.outputs)
     noise = sensor_noise(plant, n)
     refs = reference_array(ref)
-    x0 = xs[0]
-    y_meas = np.vstack([initial_outputs(x0)[None, :], ys[:-1]])
-    cs0 = initial_controller_state(x0, cv)
+    y_meas = np.vstack([loop.y0[None, :], ys[:-1]])
+    cs0 = loop.cs0
 
     fz = np.ascontiguousarray(ys[:, Y.FZ:Y.FZ + 3]).ravel()
     kappa = np.ascontiguousarray(ys[:, Y.KAPPA:Y.KAPPA + 3]).ravel()
@@ -341,13 +332,14 @@ def run_bench(
         return _tire_loop(tp, fz, kappa, alpha, vx)
 
     def plant_only() -> float:
-        return _plant_loop(xs, us, noise, pp, tp, np.empty(X.N), np.empty(Y.N))
+        return _plant_loop(xs, us, noise, pp, tp, np.empty(X.N), np.empty(Y.N),
+                           np.empty(PLANT_WORK))
 
     def controller_only() -> float:
         cs = np.empty((2, cs0.shape[0]))
         cs[0] = cs0
         return _controller_loop(cs, y_meas, xs, refs, cv, tp, np.empty(U.N), np.empty(D.N),
-                                np.empty(CONTROLLER_WORK))
+                                np.empty(CW.N))
 
     for fn in (tire, plant_only, controller_only):
         fn()  # compile / cache load of the helper, not timed

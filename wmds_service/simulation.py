@@ -21,12 +21,12 @@ from plant.model import build_plant_vector, initial_state
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
 from wmds_service.control.closed_loop import (
-    LOOP_WORK,
+    LW,
     initial_controller_state,
     initial_outputs,
     run_chunk,
 )
-from wmds_service.control.layout import CS, REF, C, D
+from wmds_service.control.layout import CS, REF, D
 from wmds_service.control.params import ControlParams, Setup, build_control_vector
 from wmds_service.reference import ReferenceMotion
 
@@ -111,6 +111,40 @@ def sensor_noise(plant: PlantParams, n: int) -> FloatArray:
     return np.random.default_rng(s.seed).standard_normal((n, NOISE.N))
 
 
+@dataclass(frozen=True, slots=True)
+class LoopInputs:
+    """Everything the compiled loop reads besides the reference, built once per run by
+    :func:`build_loop` (``simulate`` and the benchmark's replays use the same)."""
+
+    plant_vector: FloatArray  # (P.N,)
+    tire_vector: FloatArray  # the plant tire's coefficients
+    control_vector: FloatArray  # (C.N,)
+    x0: FloatArray  # (X.N,) initial plant state
+    cs0: FloatArray  # (CS.N,) initial controller state
+    y0: FloatArray  # (Y.N,) plant outputs "before step 0"
+
+
+def build_loop(
+    reference: ReferenceMotion, setup: Setup, plant_params: PlantParams,
+    control_params: ControlParams, *, start_moving: bool | None = None,
+) -> LoopInputs:
+    """The loop's parameter vectors and initial states for a run (see :func:`simulate` for
+    ``start_moving``)."""
+    if start_moving is None:
+        start_moving = control_params.washout.enabled == 0
+    if start_moving:
+        x0 = initial_state(plant_params, speed_m_s=float(reference.speed_m_s[0]),
+                           yaw_rate_rad_s=float(reference.yaw_rate_rad_s[0]))
+    else:
+        x0 = initial_state(plant_params)
+    cv = build_control_vector(control_params, plant_params, setup, full_scale=start_moving)
+    return LoopInputs(
+        plant_vector=build_plant_vector(plant_params),
+        tire_vector=load_plant_tire(plant_params).as_array(),
+        control_vector=cv, x0=x0, cs0=initial_controller_state(x0, cv),
+        y0=initial_outputs(x0))
+
+
 def simulate(
     reference: ReferenceMotion,
     setup: Setup,
@@ -140,25 +174,17 @@ def simulate(
     dt = plant_params.solver.dt_s
     if not math.isclose(reference.dt_s, dt, rel_tol=1e-9):
         raise ValueError(f"reference dt {reference.dt_s} s differs from solver.dt_s {dt} s")
-    if start_moving is None:
-        start_moving = control_params.washout.enabled == 0
     n = reference.n_samples - 1
-    pp = build_plant_vector(plant_params)
-    tp = load_plant_tire(plant_params).as_array()
-    cv = build_control_vector(control_params, plant_params, setup)
-    cv[C.FULL_SCALE] = 1.0 if start_moving else 0.0
-    if start_moving:
-        x0 = initial_state(plant_params, speed_m_s=float(reference.speed_m_s[0]),
-                           yaw_rate_rad_s=float(reference.yaw_rate_rad_s[0]))
-    else:
-        x0 = initial_state(plant_params)
     if record_dtype not in (np.float32, np.float64):
         raise ValueError(f"record_dtype must be numpy.float32 or numpy.float64, got {record_dtype}")
+    loop = build_loop(reference, setup, plant_params, control_params,
+                      start_moving=start_moving)
+    pp, tp, cv, x0 = loop.plant_vector, loop.tire_vector, loop.control_vector, loop.x0
     # the loop's float64 working arrays: plant and controller states as ping-pong buffers
     xw = np.empty((2, X.N))
     xw[0] = x0
     css = np.empty((2, CS.N))
-    css[0] = initial_controller_state(x0, cv)
+    css[0] = loop.cs0
     # the record, every row written by the loop
     xs = np.empty((n + 1, X.N), dtype=record_dtype)
     xs[0] = x0
@@ -168,8 +194,8 @@ def simulate(
     refs = reference_array(reference)
     noise = sensor_noise(plant_params, n) if has_sensor_noise(plant_params) else np.zeros(
         (1, NOISE.N))
-    y_last = initial_outputs(x0)
-    work = np.empty(LOOP_WORK)
+    y_last = loop.y0.copy()
+    work = np.empty(LW.N)
     result = SimulationResult(
         reference=reference, setup=setup, plant_params=plant_params,
         control_params=control_params, t_s=np.asarray(reference.t_s[:n]), states=xs,

@@ -153,7 +153,7 @@ def test_wheel_loads_from_control_vector_match(plant: PlantParams, control: Cont
     from wmds_service.control.layout import C
     from wmds_service.control.params import build_control_vector
 
-    c = build_control_vector(control, plant, SETUPS["dynCLC"])
+    c = build_control_vector(control, plant, SETUPS["dynCLC"], full_scale=False)
     np.testing.assert_allclose(c[C.WHEEL_X:C.WHEEL_X + 3], WX, atol=1e-12)
     np.testing.assert_allclose(c[C.WHEEL_Y:C.WHEEL_Y + 3], WY, atol=1e-12)
     out = np.empty(3)
@@ -254,11 +254,21 @@ def _wheel_command(
     plant: PlantParams, control: ControlParams, vx: float, vy: float, fx: float, fy: float,
     delta_now: float, dynamic: float, root_mode: int = 0,
 ) -> tuple[float, float, float]:
-    mc = control.mc
-    delta, torque, alpha, kappa = wheel_command(
-        vx, vy, fx, fy, delta_now, dynamic, C_ALPHA, mc.standstill_speed_m_s, mc.hold_force_n,
-        static_loaded_radius_m(plant), mc.root_tolerance_rad, root_mode, mc.discrete_step_rad)
-    assert kappa == 0.0  # the linear slip model
+    from plant.plant_tire import load_plant_tire
+    from wmds_service.control.layout import WS, C
+    from wmds_service.control.params import build_control_vector
+
+    c = build_control_vector(control, plant, SETUPS["dynCLC"], full_scale=False)
+    c[C.DYNAMIC] = dynamic
+    c[C.C_ALPHA] = C_ALPHA
+    c[C.ROOT_MODE] = root_mode
+    ws = np.zeros(WS.N)
+    ws[WS.DELTA_DEM] = delta_now
+    ws_new = ws.copy()
+    delta, torque, alpha = wheel_command(c, load_plant_tire(plant).as_array(), vx, vy, fx, fy,
+                                         0.0, ws, ws_new)
+    assert ws_new[WS.KAPPA_PREV] == 0.0  # the linear slip model
+    assert ws_new[WS.DELTA_DEM] == delta and ws_new[WS.ALPHA_PREV] == alpha
     return delta, torque, alpha
 
 

@@ -90,13 +90,20 @@ def test_demand_beyond_the_tire_falls_back_to_the_linear_model(tire) -> None:
     f = 1.5 * FZ_N  # above the friction peak of this tire
     _, _, ok = _solve(tire, f, 0.5 * math.pi)
     assert not ok
-    control = load_control_params()
-    mc = control.mc
-    args = (10.0, 0.0, 0.0, f, 0.0, 1.0, mc.cornering_stiffness_n_rad, mc.standstill_speed_m_s,
-            mc.hold_force_n, 0.13, mc.root_tolerance_rad, 0, mc.discrete_step_rad, 0.0)
-    linear = wheel_command(*args)
-    mf = wheel_command(*args, 1, tire.as_array(), FZ_N, 0.0)
-    assert mf == linear and mf[3] == 0.0
+    from wmds_service.control.layout import WS, C, SlipModel
+    from wmds_service.control.params import SETUPS, build_control_vector
+
+    c = build_control_vector(load_control_params(), load_plant_params(), SETUPS["dynOLC"],
+                             full_scale=False)
+    out = {}
+    for model in (SlipModel.LINEAR, SlipModel.MAGIC_FORMULA):
+        c[C.SLIP_MODEL] = model
+        ws = np.zeros(WS.N)
+        ws_new = ws.copy()
+        cmd = wheel_command(c, tire.as_array(), 10.0, 0.0, 0.0, f, FZ_N, ws, ws_new)
+        out[model] = (cmd, ws_new[WS.KAPPA_PREV])
+    assert out[SlipModel.MAGIC_FORMULA] == out[SlipModel.LINEAR]
+    assert out[SlipModel.MAGIC_FORMULA][1] == 0.0
 
 
 def test_slip_model_must_be_0_or_1() -> None:

@@ -12,7 +12,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numpy.typing import NDArray
+
 from plant._jit import kernel
+from wmds_service.control.layout import CS, REF, C
+
+FloatArray = NDArray[np.float64]
 
 
 @kernel
@@ -68,3 +74,40 @@ def washout_accel(
     ax_e = -(kv * vx + kd * px)
     ay_e = -(kv * vy + kd * py)
     return cos_psi * ax_e + sin_psi * ay_e, -sin_psi * ax_e + cos_psi * ay_e
+
+
+@kernel
+def mca_step(
+    cs: FloatArray, cs_new: FloatArray, ref: FloatArray, c: FloatArray, px: float, py: float,
+    vx: float, vy: float, cos_psi: float, sin_psi: float,
+) -> tuple[float, float, float, float]:
+    """The MCA's translational demand for one step (paper §3.1, Fig. 3).
+
+    Tilt coordination (when ``c[C.TC_ON]``) moves the tilt angles in ``cs_new`` toward the
+    reference's sustained acceleration; their gravity component is taken off the demand.
+    Washout (``c[C.WO_ON]``) adds the feedback of the estimated earth-frame displacement
+    (``px, py``) and velocity (``vx, vy``), the platform heading given by its cosine and sine.
+    Returns (ax demand, ay demand [m/s², platform frame], tilt x, tilt y [rad]).
+    """
+    dt = c[C.DT]
+    g = c[C.G]
+    ax_ref = ref[REF.AX]
+    ay_ref = ref[REF.AY]
+    tx = cs[CS.TILT_X]
+    ty = cs[CS.TILT_Y]
+    if c[C.TC_ON] != 0.0:
+        tx, txr = tilt_track(tx, cs[CS.TILT_X_RATE], tilt_target(ax_ref, g, c[C.TC_MAX]),
+                             c[C.TC_RATE], c[C.TC_ACC], dt)
+        ty, tyr = tilt_track(ty, cs[CS.TILT_Y_RATE], tilt_target(ay_ref, g, c[C.TC_MAX]),
+                             c[C.TC_RATE], c[C.TC_ACC], dt)
+        cs_new[CS.TILT_X] = tx
+        cs_new[CS.TILT_X_RATE] = txr
+        cs_new[CS.TILT_Y] = ty
+        cs_new[CS.TILT_Y_RATE] = tyr
+    ax_dem = ax_ref - g * math.sin(tx)
+    ay_dem = ay_ref - g * math.sin(ty)
+    if c[C.WO_ON] != 0.0:
+        wxb, wyb = washout_accel(px, py, vx, vy, cos_psi, sin_psi, c[C.WO_KV], c[C.WO_KD])
+        ax_dem += wxb
+        ay_dem += wyb
+    return ax_dem, ay_dem, tx, ty

@@ -1,8 +1,41 @@
-"""Named indices of the control chain's float64 arrays."""
+"""Named indices of the control chain's float64 arrays, and its modes as integer constants.
+
+Modes travel in the float control vector (``C.STATE_SRC`` ...) and are read back with
+``int(c[...])`` and compared with these constants; on/off switches are 0.0 or 1.0.
+"""
 
 from __future__ import annotations
 
 from enum import IntEnum
+
+
+class StateSource(IntEnum):
+    """Where motion control and washout get the platform's motion from (``mc.state_source``)."""
+
+    CALCULATED = 0  # the IMU integrated from the known initial state (paper §4.2)
+    IDEAL = 1  # the plant's true state
+    OBSERVER = 2  # the Kalman filter on the IMU and the wheel encoders
+
+
+class McMode(IntEnum):
+    """Per-wheel motion control (paper §3.2)."""
+
+    KINEMATIC = 0  # steer along the wheel velocity, eq. (7)
+    DYNAMIC = 1  # plus the slip angle of the demanded lateral force, eq. (8)
+
+
+class RootFinder(IntEnum):
+    """How the dynamic MC solves eq. (4) for the slip angle (``mc.root_finder``)."""
+
+    NEWTON = 0  # safeguarded Newton on the bracket |alpha| <= |F| / c_alpha
+    DISCRETE = 1  # the paper's discrete search over steps of ``mc.discrete_step_rad``
+
+
+class SlipModel(IntEnum):
+    """Tire model of the dynamic MC (``mc.slip_model``)."""
+
+    LINEAR = 0  # F_y = c_alpha alpha, eq. (4)
+    MAGIC_FORMULA = 1  # the MF 5.2 tire itself, combined slip
 
 
 class REF(IntEnum):
@@ -15,6 +48,16 @@ class REF(IntEnum):
     YAW = 4  # rad, vehicle heading relative to its start
     SPEED = 5  # m/s, vehicle speed (negative when reversing)
     N = 6
+
+
+class WS(IntEnum):
+    """Per-wheel block of the controller state (the per-wheel command reads and writes one)."""
+
+    DELTA_DEM = 0  # rad, previous steer demand: held at standstill
+    ALPHA_PREV = 1  # rad, previous slip-angle demand, Newton start
+    KAPPA_PREV = 2  # previous slip ratio of the MF slip model, Newton start
+    MF_JAC = 3  # the MF slip model's tire partials (3..6): dFx/dk, dFx/da, dFy/dk, dFy/da
+    N = 7
 
 
 class CS(IntEnum):
@@ -35,12 +78,9 @@ class CS(IntEnum):
     AX_DEM_PREV = 12  # previous MCA demand, for the PI error against the latest IMU sample
     AY_DEM_PREV = 13
     YAW_DEM_PREV = 14
-    DELTA_DEM = 15  # rad, previous steer demand per wheel (15..17): held at standstill
-    ALLOC_W = 18  # allocation reweighting state (18..20), warm start
-    ALPHA_PREV = 21  # rad, previous slip-angle demand per wheel (21..23), Newton start
-    ALLOC_NU = 24  # previous equal-utilisation multipliers (24..26), allocation Newton start
-    KAPPA_PREV = 27  # previous slip ratio of the MF slip model per wheel (27..29), Newton start
-    MF_JAC = 30  # the MF slip model's tire partials per wheel, 4 each (30..41)
+    WHEEL = 15  # per-wheel blocks (15..35): wheel i at WHEEL + i * WS.N, fields in WS
+    ALLOC_W = 36  # allocation reweighting state (36..38), warm start
+    ALLOC_NU = 39  # previous equal-utilisation multipliers (39..41), allocation Newton start
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
     N = 114

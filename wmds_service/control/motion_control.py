@@ -26,20 +26,37 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
 from plant._jit import kernel
+from plant.layout import U
+from plant.smooth import smooth_sign
 from plant.tire import mf52_forces
+from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
+from wmds_service.control.layout import CS, WS, C, D, McMode, RootFinder, SlipModel
 
 TWO_PI = 2.0 * math.pi
+RR_SPEED_SCALE_M_S = 0.1  # tanh width of the rolling-resistance feed-forward
 ALPHA_MAX_RAD = 0.35
 # MF slip model (mc.slip_model = 1): 2-D Newton on (kappa, alpha)
 MF_KAPPA_MAX = 0.3  # search range of the slip ratio
 MF_FORCE_TOL_N = 1e-3  # converged when both force residuals are below this
 MF_FD_STEP = 1e-7  # forward-difference step of the Jacobian (slip ratio and rad)
 MF_NEWTON_ITERATIONS = 20
+
+
+class MW(IntEnum):
+    """Scratch layout of :func:`motion_control_step` (floats from its ``work``)."""
+
+    ALLOC = 0  # distribute_forces' own scratch
+    FZ = DISTRIBUTE_WORK  # Newton wheel-load estimates (3) [N]
+    F = FZ + 3  # demanded wheel forces Fx_0, Fy_0, Fx_1, ... (6) [N], platform frame
+    WEIGHTS = F + 6  # allocation reweighting state (3), warm start
+    NU = WEIGHTS + 3  # equal-utilisation multipliers (3), Newton start
+    N = NU + 3
 
 
 @kernel
@@ -79,7 +96,7 @@ def solve_slip_angle(
         bound = ALPHA_MAX_RAD
     if bound <= 0.0:
         return 0.0
-    if mode == 1:
+    if mode == RootFinder.DISCRETE:
         # paper: discrete steps, no interpolation, the best |residual| wins
         n = int(2.0 * bound / step) + 1
         best = 0.0
@@ -196,22 +213,28 @@ def solve_slips_mf(
 
 @kernel
 def wheel_command(
-    vx: float, vy: float, fx: float, fy: float, delta_now: float, dynamic: float,
-    c_alpha: float, v_stand: float, f_hold: float, r_wheel: float, tol: float,
-    root_mode: int, root_step: float, alpha_guess: float = 0.0, slip_model: int = 0,
-    tp: NDArray[np.float64] | None = None, fz: float = 0.0, kappa_guess: float = 0.0,
-    tire_jac: NDArray[np.float64] | None = None,
-) -> tuple[float, float, float, float]:
-    """Steer demand [rad, unwrapped near ``delta_now``], hub torque [N m], slip angle [rad]
-    and the slip ratio of the MF slip model (0 for the linear one).
+    c: NDArray[np.float64], tp: NDArray[np.float64], vx: float, vy: float, fx: float,
+    fy: float, fz: float, ws: NDArray[np.float64], ws_new: NDArray[np.float64],
+) -> tuple[float, float, float]:
+    """Steer demand [rad, unwrapped near the previous one], hub torque [N m] (eq. 1) and the
+    slip angle [rad] of one wheel.
 
-    ``vx, vy`` wheel velocity and ``fx, fy`` demanded wheel force, platform frame;
-    ``delta_now`` the previous steer demand (what "hold" holds: holding the measured angle
-    would let a turning wheel keep turning under the servo's integral action).
-    ``slip_model`` 1 with the tire vector ``tp`` and the wheel load ``fz`` [N]: the slip
-    angle from the MF 5.2 tire (:func:`solve_slips_mf`, ``tire_jac`` its partials, carried
-    from step to step) instead of eq. (4).
+    Parameters
+    ----------
+    c : (C.N,) control vector: the MC mode, c_alpha, the standstill blend, the root finder,
+        the slip model
+    tp : tire coefficient vector (the MF slip model, ``mc.slip_model = 1``, evaluates it)
+    vx, vy : wheel velocity [m/s], platform frame
+    fx, fy : demanded wheel force [N], platform frame
+    fz : estimated wheel load [N] (the MF slip model's load)
+    ws : (WS.N,) this wheel's block of the controller state: the previous steer demand (what
+        "hold" holds: holding the measured angle would let a turning wheel keep turning under
+        the servo's integral action), the previous slip angle and slip ratio (Newton starts)
+        and the MF partials (:func:`solve_slips_mf`)
+    ws_new : (WS.N,) receives the block for the next step (the MF partials are read from it
+        and updated in place: the caller copies ``ws`` into it first)
     """
+    delta_now = ws[WS.DELTA_DEM]
     speed = math.hypot(vx, vy)
     f_mag = math.hypot(fx, fy)
     rho = math.atan2(fy, fx)
@@ -226,24 +249,25 @@ def wheel_command(
         sgn = -1.0
     alpha = 0.0
     kappa = 0.0
-    if dynamic > 0.5 and f_mag > 0.0:
+    if int(c[C.DYNAMIC]) == McMode.DYNAMIC and f_mag > 0.0:
         phi = wrap_pi(rho - theta)
         solved = False
-        if slip_model == 1 and tp is not None and sgn > 0.0 and fz > 0.0:
-            alpha, kappa, solved = solve_slips_mf(tp, fz, f_mag, phi, speed, alpha_guess,
-                                                  kappa_guess, tire_jac)
+        if int(c[C.SLIP_MODEL]) == SlipModel.MAGIC_FORMULA and sgn > 0.0 and fz > 0.0:
+            alpha, kappa, solved = solve_slips_mf(
+                tp, fz, f_mag, phi, speed, ws[WS.ALPHA_PREV], ws[WS.KAPPA_PREV],
+                ws_new[WS.MF_JAC:WS.MF_JAC + 4])
         if not solved:
             kappa = 0.0
-            alpha = solve_slip_angle(c_alpha, f_mag, phi, sgn, tol, root_mode, root_step,
-                                     alpha_guess)
-    w = smoothstep(speed / v_stand)
+            alpha = solve_slip_angle(c[C.C_ALPHA], f_mag, phi, sgn, c[C.ROOT_TOL],
+                                     int(c[C.ROOT_MODE]), c[C.ROOT_STEP], ws[WS.ALPHA_PREV])
+    w = smoothstep(speed / c[C.V_STAND])
     # force-direction heading (or its opposite), nearer the current angle
     rho_h = rho
     if abs(wrap_pi(rho_h - delta_now)) > 0.5 * math.pi:
         rho_h = rho_h + math.pi
     # the force direction takes over only for a clear demand (f_hold .. 2 f_hold), so that
     # small residual demands at standstill do not turn the wheels around
-    wf = (1.0 - w) * smoothstep(f_mag / f_hold - 1.0)
+    wf = (1.0 - w) * smoothstep(f_mag / c[C.F_HOLD] - 1.0)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
     if w >= 1.0:
@@ -254,4 +278,81 @@ def wheel_command(
         target = math.atan2(hy, hx)
     delta_dem = delta_now + wrap_pi(target - delta_now)
     f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
-    return delta_dem, f_long * r_wheel, alpha * w, kappa  # eq. (1)
+    ws_new[WS.DELTA_DEM] = delta_dem
+    ws_new[WS.ALPHA_PREV] = alpha * w
+    ws_new[WS.KAPPA_PREV] = kappa
+    return delta_dem, f_long * c[C.R_WHEEL], alpha * w  # eq. (1)
+
+
+@kernel
+def motion_control_step(
+    cs: NDArray[np.float64], cs_new: NDArray[np.float64], c: NDArray[np.float64],
+    tp: NDArray[np.float64], ax_cmd: float, ay_cmd: float, yaw_cmd: float, vxb: float,
+    vyb: float, speed: float, yaw_rate: float, fade: float, u: NDArray[np.float64],
+    d: NDArray[np.float64], work: NDArray[np.float64],
+) -> float:
+    """Motion control for one step (paper §3.2): the commanded CG accelerations to hub
+    torques and steer angles ``u`` (U.N,).
+
+    Force and moment demand (m a, Izz psi_dd), Newton wheel loads at CG height, the
+    equal-utilisation distribution over the three wheels (warm-started from ``cs``), then
+    per wheel :func:`wheel_command` at the wheel's velocity from the platform-frame CG
+    velocity ``vxb, vyb`` (``speed`` its magnitude) and ``yaw_rate``, plus the
+    rolling-resistance feed-forward.
+    ``fade`` (0 at standstill, 1 above ``mc.low_speed_m_s``) scales the kinematic MC's
+    prediction horizon. Writes the per-wheel diagnostics into ``d``; ``work`` (MW.N,)
+    scratch. Returns the demanded friction utilisation max_i |F_i|/Fz_i before the cap.
+    """
+    m = c[C.MASS]
+    fz = work[MW.FZ:MW.FZ + 3]
+    wheel_loads(ax_cmd, ay_cmd, m, c[C.G], c[C.H_CG], c[C.LOAD_INV:C.LOAD_INV + 9], fz)
+    f = work[MW.F:MW.F + 6]
+    weights = work[MW.WEIGHTS:MW.WEIGHTS + 3]
+    nu = work[MW.NU:MW.NU + 3]
+    for i in range(3):
+        weights[i] = cs[CS.ALLOC_W + i]
+        nu[i] = cs[CS.ALLOC_NU + i]
+    util = distribute_forces(
+        m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
+        c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights,
+        work[MW.ALLOC:MW.ALLOC + DISTRIBUTE_WORK], nu)
+    for i in range(3):
+        cs_new[CS.ALLOC_W + i] = weights[i]
+        cs_new[CS.ALLOC_NU + i] = nu[i]
+    # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
+    # the velocity the commanded accelerations give after the horizon tau (platform frame:
+    # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and
+    # provides the lateral force by its explicit slip angle instead (eq. 8).
+    tau = c[C.T_PRED] * fade if int(c[C.DYNAMIC]) == McMode.KINEMATIC else 0.0
+    # only the part of the acceleration normal to the path turns the velocity; the tangential
+    # part would flip the predicted heading when braking at low speed
+    axv = ax_cmd + yaw_rate * vyb
+    ayv = ay_cmd - yaw_rate * vxb
+    if speed > 1e-9:
+        ex_ = vxb / speed
+        ey_ = vyb / speed
+        at = axv * ex_ + ayv * ey_
+        axv -= at * ex_
+        ayv -= at * ey_
+    vxp = vxb + tau * axv
+    vyp = vyb + tau * ayv
+    rp = yaw_rate + tau * yaw_cmd
+    for i in range(3):
+        wx = c[C.WHEEL_X + i]
+        wy = c[C.WHEEL_Y + i]
+        vwx = vxp - rp * wy
+        vwy = vyp + rp * wx
+        b = CS.WHEEL + i * WS.N
+        delta_dem, torque, alpha = wheel_command(
+            c, tp, vwx, vwy, f[2 * i], f[2 * i + 1], fz[i], cs[b:b + WS.N],
+            cs_new[b:b + WS.N])
+        # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
+        # direction of the wheel along its steer direction (smooth through standstill)
+        v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
+        torque += c[C.RR_COEF] * fz[i] * smooth_sign(v_roll / RR_SPEED_SCALE_M_S)
+        u[U.HUB_TORQUE + i] = torque
+        u[U.STEER_ANGLE + i] = delta_dem
+        d[D.SLIP_DEM + i] = alpha
+        d[D.FZ_EST + i] = fz[i]
+        d[D.F_DEM + i] = math.hypot(f[2 * i], f[2 * i + 1])
+    return util

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from plant._jit import kernel
 from plant.layout import X, Y
 from wmds_service.control.allocation import wheel_loads
-from wmds_service.control.layout import CS, C
+from wmds_service.control.layout import CS, WS, C
 
 FloatArray = NDArray[np.float64]
 N_OBS = 8  # estimated states
@@ -176,7 +176,7 @@ def observer_step(
         wx = c[C.WHEEL_X + i]
         wy = c[C.WHEEL_Y + i]
         delta = y_meas[Y.STEER_ANGLE + i]
-        for lateral in range(2 if c[C.OBS_SIDE_SLIP] > 0.5 else 1):
+        for lateral in range(2 if c[C.OBS_SIDE_SLIP] != 0.0 else 1):
             cps = math.cos(z[PSI])
             sps = math.sin(z[PSI])
             vxb = cps * z[VX] + sps * z[VY]
@@ -202,7 +202,7 @@ def observer_step(
                 std = c[C.OBS_ODO_STD] + c[C.OBS_ODO_SLIP] * speed
             else:
                 predicted = -ux * sd + uy * cd
-                measured = -speed * math.sin(cs[CS.ALPHA_PREV + i])
+                measured = -speed * math.sin(cs[CS.WHEEL + i * WS.N + WS.ALPHA_PREV])
                 h[VX] = -sds
                 h[VY] = cds
                 h[PSI] = -sd * vyb - cd * vxb

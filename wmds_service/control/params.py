@@ -205,10 +205,16 @@ def static_loaded_radius_m(plant: PlantParams) -> float:
 
 
 def build_control_vector(
-    control: ControlParams, plant: PlantParams, setup: Setup
+    control: ControlParams, plant: PlantParams, setup: Setup, *, full_scale: bool
 ) -> NDArray[np.float64]:
-    """Flatten the control parameters for ``setup`` into the kernels' vector (indices C)."""
+    """Flatten the control parameters for ``setup`` into the kernels' vector (indices C).
+
+    ``full_scale``: the WMDS drives the maneuver at full scale, starting with the vehicle's
+    speed (the paper's tests, washout off): braking then ends at standstill and a standing
+    vehicle holds the base (:func:`wmds_service.control.feedback.full_scale_guard`).
+    """
     c = np.zeros(C.N)
+    c[C.FULL_SCALE] = 1.0 if full_scale else 0.0
     c[C.DT] = plant.solver.dt_s
     c[C.G] = GRAVITY_M_S2
     c[C.MASS] = plant.mass.total_mass_kg

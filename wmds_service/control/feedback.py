@@ -1,0 +1,81 @@
+"""The feedback around the MCA demand: yaw orientation (all setups, paper §3.4.1), PI
+disturbance rejection (closed-loop setups, paper §3.4.3, Fig. 8) and the full-scale guard.
+
+PI: the error between the previous step's MCA demand and the latest IMU sample (the
+measurement that belongs to it) is integrated; the command to MC is demand + Kp e + integral.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from plant._jit import kernel
+from plant.layout import Y
+from wmds_service.control.layout import CS, REF, C
+
+FloatArray = NDArray[np.float64]
+STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
+STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
+
+
+@kernel
+def yaw_demand(ref: FloatArray, c: FloatArray, psi: float, yaw_rate: float,
+               fade: float) -> float:
+    """Full yaw (paper §3.1) with yaw-orientation feedback, the one feedback the open-loop
+    setups have (paper §3.4.1): the platform heading ``psi`` and ``yaw_rate`` follow the
+    vehicle's. ``fade`` (0 at standstill, 1 from ``mc.low_speed_m_s``) takes the feedback out
+    at standstill, where turning the base in place would only give false yaw cues.
+    Returns the yaw acceleration demand [rad/s²]."""
+    return ref[REF.YAW_ACC] + fade * (c[C.YAW_KP] * (ref[REF.YAW] - psi) + c[C.YAW_KD] * (
+        ref[REF.YAW_RATE] - yaw_rate))
+
+
+@kernel
+def pi_rejection(
+    cs: FloatArray, cs_new: FloatArray, y_meas: FloatArray, c: FloatArray, speed: float,
+    ax_dem: float, ay_dem: float, yaw_dem: float,
+) -> tuple[float, float, float]:
+    """PI disturbance rejection on the measured accelerations (paper §3.4.3, Fig. 8).
+
+    The integrators (``cs`` -> ``cs_new``) are clamped to ``pi.integrator_limit_*``; below
+    ``mc.low_speed_m_s`` the base has no lateral authority (no slip without motion), so they
+    leak toward zero (time constant :data:`STANDSTILL_LEAK_S` at standstill) instead of
+    winding up. Returns the commands (ax, ay [m/s²], yaw acceleration [rad/s²]) to MC.
+    """
+    dt = c[C.DT]
+    ex = cs[CS.AX_DEM_PREV] - y_meas[Y.IMU_AX]
+    ey = cs[CS.AY_DEM_PREV] - y_meas[Y.IMU_AY]
+    ez = cs[CS.YAW_DEM_PREV] - y_meas[Y.IMU_YAW_ACC]
+    lim_a = c[C.ILIM_A]
+    lim_z = c[C.ILIM_YAW]
+    leak = 1.0
+    if speed < c[C.V_LOW]:
+        leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_LOW])
+    ix = min(max(leak * cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+    iy = min(max(leak * cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+    iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
+    cs_new[CS.I_AX] = ix
+    cs_new[CS.I_AY] = iy
+    cs_new[CS.I_YAW] = iz
+    return (ax_dem + (c[C.KP_AX] * ex + ix), ay_dem + (c[C.KP_AY] * ey + iy),
+            yaw_dem + (c[C.KP_YAW] * ez + iz))
+
+
+@kernel
+def full_scale_guard(ref: FloatArray, c: FloatArray, vxb: float, vyb: float, ax_cmd: float,
+                     ay_cmd: float) -> tuple[float, float]:
+    """When the WMDS drives the maneuver at full scale (washout off): braking to a stop ends
+    at standstill instead of reversing the base, and while the vehicle stands the base is
+    held (velocity feedback fading in below ``mc.stop_speed_m_s``). ``vxb, vyb`` the
+    platform-frame CG velocity [m/s]. Returns the guarded (ax, ay) commands [m/s²]."""
+    vstop = c[C.V_STOP]
+    if ref[REF.SPEED] >= 0.0 and ax_cmd < 0.0 and vxb < vstop:
+        ax_cmd *= max(0.0, vxb) / vstop
+    elif ref[REF.SPEED] < 0.0 and ax_cmd > 0.0 and vxb > -vstop:
+        ax_cmd *= max(0.0, -vxb) / vstop
+    hold = 1.0 - abs(ref[REF.SPEED]) / vstop
+    if hold > 0.0:
+        ax_cmd -= STOP_HOLD_GAIN_1_S * hold * vxb
+        ay_cmd -= STOP_HOLD_GAIN_1_S * hold * vyb
+    return ax_cmd, ay_cmd
