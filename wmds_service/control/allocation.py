@@ -22,6 +22,7 @@ If the maximum exceeds the friction limit, all forces are scaled down together.
 from __future__ import annotations
 
 import math
+from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +33,24 @@ FloatArray = NDArray[np.float64]
 MIN_WEIGHT_RATIO = 1e-6
 NEWTON_ITERATIONS = 12
 FALLBACK_ITERATIONS = 4000
-DISTRIBUTE_WORK = 85  # scratch floats of distribute_forces
+
+
+class DW(IntEnum):
+    """Scratch layout of :func:`distribute_forces` (floats of its ``work``)."""
+
+    B = 0  # the demand (Fx, Fy, Mz)
+    WEIGHTS = 3  # reweighting weights (3)
+    FZ = 6  # the wheel loads, floored (3)
+    BEST = 9  # the best reweighting iterate's forces (6)
+    BEST_LAM = 15  # and its multipliers (3)
+    REWEIGHT = 18  # _reweight's scratch (18)
+    NU = 36  # equal-utilisation multipliers (3), then the Newton's scratch (27)
+    NEWTON = 39
+    FINISH = 66  # constraint projection (15)
+    N = 81
+
+
+DISTRIBUTE_WORK = DW.N  # scratch floats of distribute_forces
 
 
 @kernel
@@ -283,12 +301,12 @@ def distribute_forces(
         Newton starts from them and the reweighting is skipped when it converges
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
-    b = work[0:3]
+    b = work[DW.B:DW.B + 3]
     b[0] = fx
     b[1] = fy
     b[2] = mz
-    c = work[3:6]
-    fzs = work[6:9]
+    c = work[DW.WEIGHTS:DW.WEIGHTS + 3]
+    fzs = work[DW.FZ:DW.FZ + 3]
     fz_floor = 1e-3 * (abs(fz[0]) + abs(fz[1]) + abs(fz[2])) + 1e-9
     warm = weights[0] > 0.0 and weights[1] > 0.0 and weights[2] > 0.0
     for i in range(3):
@@ -300,17 +318,18 @@ def distribute_forces(
         return 0.0
     if nu_io is not None and abs(nu_io[0]) + abs(nu_io[1]) + abs(nu_io[2]) > 0.0:
         # the closed loop: the demand moved little since the last step
-        nu = work[40:43]
+        nu = work[DW.NU:DW.NU + 3]
         for j in range(3):
             nu[j] = nu_io[j]
-        if _newton_nu(b, fzs, wx, wy, nu, f_out, work[43:70]):
+        if _newton_nu(b, fzs, wx, wy, nu, f_out, work[DW.NEWTON:DW.FINISH]):
             for j in range(3):
                 nu_io[j] = nu[j]
-            return _finish(b, fzs, wx, wy, f_out, mu_limit, work[70:85])
-    best = work[9:15]
-    best_lam = work[15:18]
+            return _finish(b, fzs, wx, wy, f_out, mu_limit, work[DW.FINISH:DW.N])
+    best = work[DW.BEST:DW.BEST + 6]
+    best_lam = work[DW.BEST_LAM:DW.BEST_LAM + 3]
     best_lam[:] = 0.0
-    util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam, work[20:40])
+    util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam,
+                     work[DW.REWEIGHT:DW.NU])
     for i in range(3):
         weights[i] = c[i]
     # Newton polish of the equal-utilisation point (KKT point of the min-max with all three
@@ -318,11 +337,11 @@ def distribute_forces(
     # Converges quadratically from the reweighting iterate; kept only if it converges.
     for j in range(6):
         f_out[j] = best[j]
-    if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out, work[40:70]):
+    if _equal_utilisation_newton(b, fzs, wx, wy, best_lam, f_out, work[DW.NU:DW.FINISH]):
         if nu_io is not None:
             for j in range(3):
-                nu_io[j] = work[40 + j]
-        return _finish(b, fzs, wx, wy, f_out, mu_limit, work[70:85])
+                nu_io[j] = work[DW.NU + j]
+        return _finish(b, fzs, wx, wy, f_out, mu_limit, work[DW.FINISH:DW.N])
     else:
         if nu_io is not None:
             nu_io[:] = 0.0
@@ -330,12 +349,13 @@ def distribute_forces(
         # only linearly there. A cold call continues the reweighting to convergence; a warm
         # one (the closed loop) keeps tracking it over the next steps instead.
         more = iterations + 1 if warm else FALLBACK_ITERATIONS
-        util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam, work[20:40])
+        util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam,
+                         work[DW.REWEIGHT:DW.NU])
         for i in range(3):
             weights[i] = c[i]
         for j in range(6):
             f_out[j] = best[j]
-    _project_constraints(b, wx, wy, f_out, work[70:85])
+    _project_constraints(b, wx, wy, f_out, work[DW.FINISH:DW.N])
     if util > mu_limit:
         s = mu_limit / util
         for j in range(6):
