@@ -20,7 +20,7 @@ from plant.params import (
     section_keys,
 )
 from plant.plant_tire import load_plant_tire
-from wmds_service.control.layout import C
+from wmds_service.control.layout import C, RootFinder, SlipModel, StateSource
 
 DEFAULT_CONTROL_FILE = Path(__file__).resolve().parents[1] / "data" / "control_default.toml"
 
@@ -167,15 +167,14 @@ def _validate(p: ControlParams) -> None:
         sec, name = key.split(".")
         if getattr(getattr(p, sec), name) not in (0, 1):
             raise ParameterError(key, "must be 0 (off) or 1 (on)")
-    if p.mc.root_finder not in (0, 1):
-        raise ParameterError("mc.root_finder", "must be 0 (Newton) or 1 (discrete search)")
+    for key, modes in (("mc.root_finder", RootFinder), ("mc.slip_model", SlipModel),
+                       ("mc.state_source", StateSource)):
+        sec, name = key.split(".")
+        if getattr(getattr(p, sec), name) not in tuple(modes):
+            raise ParameterError(key, "must be " + " or ".join(
+                f"{int(m)} ({m.name.lower().replace('_', ' ')})" for m in modes))
     if p.mc.rolling_resistance_feedforward not in (0, 1):
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
-    if p.mc.slip_model not in (0, 1):
-        raise ParameterError("mc.slip_model", "must be 0 (linear c_alpha, eq. 4) or 1 (MF 5.2)")
-    if p.mc.state_source not in (0, 1, 2):
-        raise ParameterError("mc.state_source",
-                             "must be 0 (calculated), 1 (ideal) or 2 (observer)")
     if p.observer.side_slip_measurement not in (0, 1):
         raise ParameterError("observer.side_slip_measurement", "must be 0 (off) or 1 (on)")
     for key in ("observer.imu_accel_std_m_s2", "observer.imu_gyro_std_rad_s",
