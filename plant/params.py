@@ -16,8 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from plant.resources import package_path
+
 GRAVITY_M_S2 = 9.80665
-DEFAULT_PARAMS_FILE = Path(__file__).with_name("data") / "wmds_default.toml"
+DEFAULT_PARAMS_FILE = package_path("plant", "data", "wmds_default.toml")
 
 
 class ParameterError(ValueError):

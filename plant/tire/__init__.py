@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from plant.resources import package_path
 from plant.tire._layout import N_PARAMETERS, TireIndex
 from plant.tire.mf52 import (
     cornering_stiffness,
@@ -28,7 +29,7 @@ from plant.tire.parameters import SCALING_NAMES, TireParameters, with_scaling
 from plant.tire.tir_reader import TirFormatError, TirWarning, read_tir
 
 #: The project's tire: MF 5.2 file of the paper's 195/65R15 tire scaled to R0 = 0.15 m.
-WMDS_TIRE_FILE: Path = Path(__file__).resolve().parent / "data" / "wmds_pac2002.tir"
+WMDS_TIRE_FILE: Path = package_path("plant.tire", "data", "wmds_pac2002.tir")
 
 __all__ = [
     "N_PARAMETERS",

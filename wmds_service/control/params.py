@@ -20,9 +20,10 @@ from plant.params import (
     section_keys,
 )
 from plant.plant_tire import load_plant_tire
+from plant.resources import package_path
 from wmds_service.control.layout import C, RootFinder, SlipModel, StateSource
 
-DEFAULT_CONTROL_FILE = Path(__file__).resolve().parents[1] / "data" / "control_default.toml"
+DEFAULT_CONTROL_FILE = package_path("wmds_service", "data", "control_default.toml")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant.resources import package_path
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import _reverse_park
 from wmds_service.scenarios._worker import run_in_worker
@@ -54,7 +55,7 @@ from wmds_service.scenarios.path_reference import (
 )
 
 #: The SUMO scenario files of the product.
-SCENARIO_ROOT = Path(__file__).resolve().parents[2] / "scenarios" / "sumo"
+SCENARIO_ROOT = package_path("scenarios", "sumo")
 #: Extra simulated time after the reference window, so the speed filter has data (s).
 _PAD_S = 2.0
 #: Longest time the ego may take to appear in the simulation (s of simulated time).
