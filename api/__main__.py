@@ -2,6 +2,6 @@
 
 import sys
 
-from api.cli import main
+from api.cli import serve_main
 
-sys.exit(main())
+sys.exit(serve_main())

@@ -1,7 +1,12 @@
-"""The ``serve`` command line, shared by ``python -m api`` and ``wmds serve``.
+"""The ``wmds`` console script (``api.cli:main``): every ``wmds_service`` command plus ``serve``.
 
-Flags: ``--host`` (127.0.0.1), ``--port`` (8000), ``--data-dir`` (./wmds-data), ``--insecure``;
-every other setting comes from ``WMDS_*`` environment variables (:class:`api.settings.Settings`).
+``serve`` lives here so the layers import only downward: this module takes the command tuple
+of :mod:`wmds_service.cli.registry` and appends its own :data:`SERVE`. ``python -m api`` runs
+:func:`serve_main`, the ``serve`` command alone.
+
+``serve`` flags: ``--host`` (127.0.0.1), ``--port`` (8000), ``--data-dir`` (./wmds-data),
+``--insecure``; every other setting comes from ``WMDS_*`` environment variables
+(:class:`api.settings.Settings`).
 """
 
 from __future__ import annotations
@@ -11,6 +16,8 @@ import sys
 from collections.abc import Sequence
 
 from api.server import UnsafeBindError, serve
+from wmds_service.cli import registry
+from wmds_service.cli.command import Command
 
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,8 +45,26 @@ def run_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+SERVE = Command(
+    name="serve",
+    help="serve the HTTP/WebSocket API (REST jobs, live streams)",
+    add_arguments=add_serve_arguments,
+    run=run_serve,
+)
+COMMANDS: tuple[Command, ...] = (*registry.COMMANDS, SERVE)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m api``."""
+    """Entry point of ``wmds`` (the console script)."""
+    return registry.main(argv, COMMANDS)
+
+
+def serve_main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m api``: ``serve`` alone."""
     parser = argparse.ArgumentParser(prog="python -m api", description="Serve the WMDS API.")
     add_serve_arguments(parser)
     return run_serve(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

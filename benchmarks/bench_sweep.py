@@ -1,4 +1,4 @@
-"""Sweep throughput on 1 vs 2 worker processes (``wmds_service.sweep.run_sweep``).
+"""Sweep throughput on 1 vs 2 worker processes (``wmds_service.studies.sweep.run_sweep``).
 
     .venv/bin/python benchmarks/bench_sweep.py [--runs 64] [--duration 60] [--workers 1,2]
                                                [--repeats 3]
@@ -27,14 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from wmds_service.sweep import SweepJob, expand_grid
+from wmds_service.studies.sweep import SweepJob, expand_grid
 
 RESULTS = Path(__file__).resolve().parent / "results"
 _CHILD = """
 import json, sys, time
 sys.path.insert(0, sys.argv[1])
 from bench_sweep import sweep_jobs
-from wmds_service.sweep import SweepJob, run_one, run_sweep
+from wmds_service.studies.sweep import SweepJob, run_one, run_sweep
 run_one(SweepJob(scenario="horizontal8", setup="dynCLC", duration_s=0.01))  # warm the cache
 jobs = sweep_jobs(int(sys.argv[2]), float(sys.argv[3]))
 t0 = time.perf_counter()

@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     import numpy as np
 
-    from wmds_service.cli import parse_set
+    from wmds_service.cli.command import parse_set
 
     params = parse_set(args.set)
     with tempfile.TemporaryDirectory() as tmp:

@@ -1,21 +1,20 @@
-"""``wmds reproduce``: the paper's comparison, measured."""
+"""``wmds reproduce``: the paper's comparison, measured (:mod:`wmds_service.studies.reproduce`)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+
+from wmds_service.cli.command import Command
 
 
-def register(sub: Any) -> None:
-    p = sub.add_parser("reproduce", help="reproduce the paper's setup comparison (§4)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from wmds_service.reproduce import reproduce
+    from wmds_service.studies.reproduce import reproduce
 
     res = reproduce(Path(args.out), workers=args.workers)
     print(res["table"])
@@ -24,3 +23,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{'reproduced    ' if f['reproduced'] else 'NOT reproduced'}  {f['id']}")
     print(f"wrote {args.out}/report.json, report.md and figures")
     return 0
+
+
+COMMAND = Command(name="reproduce", help="reproduce the paper's setup comparison (§4)",
+                  add_arguments=add_arguments, run=run)

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from wmds_service.sweep import SweepJob, run_sweep
+from wmds_service.studies.sweep import SweepJob, run_sweep
 
 PAPER_MANEUVERS = ("tjunction", "horizontal8", "horizontal8-slow")
 SETUP_ORDER = ("kinOLC", "dynOLC", "kinCLC", "dynCLC")

@@ -1,15 +1,16 @@
-"""``wmds sweep``: a grid over scenarios x setups x parameter values, in parallel."""
+"""``wmds sweep``: a grid over scenarios x setups x parameter values, in parallel
+(:mod:`wmds_service.studies.sweep`)."""
 
 from __future__ import annotations
 
 import argparse
 import time
 from pathlib import Path
-from typing import Any
+
+from wmds_service.cli.command import Command, parse_grid
 
 
-def register(sub: Any) -> None:
-    p = sub.add_parser("sweep", help="grid of scenarios x setups x parameter values")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True, help="comma-separated scenario names")
     p.add_argument("--setup", default="dynCLC", help="comma-separated setups")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
@@ -17,12 +18,11 @@ def register(sub: Any) -> None:
     p.add_argument("--duration", type=float, default=None, help="run only the first N s")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     p.add_argument("--out", required=True, help="output folder")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from wmds_service.runner import validate_job
-    from wmds_service.sweep import expand_grid, parse_grid, run_sweep, write_summary
+    from wmds_service.studies.sweep import expand_grid, run_sweep, write_summary
 
     out = Path(args.out)
     grid = parse_grid(args.set)
@@ -40,3 +40,7 @@ def run(args: argparse.Namespace) -> int:
     for r in failed:
         print(f"  FAILED {r['scenario']} {r['setup']} {r['params']}: {r['error']}")
     return 1 if failed else 0
+
+
+COMMAND = Command(name="sweep", help="grid of scenarios x setups x parameter values",
+                  add_arguments=add_arguments, run=run)

@@ -2,8 +2,8 @@
 
 Each worker process runs one simulation at a time (libsumo allows one per process and holds
 the GIL). Workers fork from a server process that has imported the stack and loaded the
-compiled kernels once (:mod:`wmds_service.worker_preload`), so they start ready. A job that fails
-yields a row with its error and the others go on.
+compiled kernels once (:mod:`wmds_service.studies.worker_preload`), so they start ready. A job
+that fails yields a row with its error and the others go on.
 """
 
 from __future__ import annotations
@@ -114,12 +114,12 @@ def run_one(job: SweepJob) -> dict[str, Any]:
 
 def _pool_context() -> multiprocessing.context.BaseContext:
     """Worker start method: ``forkserver`` where the platform has it (the server preloads
-    :mod:`wmds_service.worker_preload`, and each worker forks from it with the simulation
-    stack imported and the kernels loaded), else ``spawn``. Never plain ``fork``: the
+    :mod:`wmds_service.studies.worker_preload`, and each worker forks from it with the
+    simulation stack imported and the kernels loaded), else ``spawn``. Never plain ``fork``: the
     parent may have threads or a SUMO simulation open."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["wmds_service.worker_preload"])
+        ctx.set_forkserver_preload(["wmds_service.studies.worker_preload"])
         return ctx
     return multiprocessing.get_context("spawn")
 
@@ -242,16 +242,3 @@ def write_summary(rows: Iterable[Mapping[str, Any]], out_dir: Path) -> tuple[Pat
         w.writerows(flat)
     return jpath, cpath
 
-
-def parse_grid(items: Sequence[str]) -> dict[str, list[Any]]:
-    """``key=v1,v2,...`` items to a grid of parsed values."""
-    from wmds_service.cli import parse_value
-    from wmds_service.errors import InputError
-
-    grid: dict[str, list[Any]] = {}
-    for item in items:
-        if "=" not in item:
-            raise InputError("--set", f"expected key=v1,v2,..., got '{item}'")
-        key, raw = item.split("=", 1)
-        grid[key.strip()] = [parse_value(v) for v in raw.split(",") if v.strip()]
-    return grid

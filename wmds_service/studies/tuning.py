@@ -16,8 +16,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from wmds_service.reproduce import score
-from wmds_service.sweep import SweepJob, run_sweep
+from wmds_service.studies.reproduce import score
+from wmds_service.studies.sweep import SweepJob, run_sweep
 
 TUNE_SCENARIOS = ("tjunction", "horizontal8")
 TUNE_SETUPS = ("kinCLC", "dynCLC")

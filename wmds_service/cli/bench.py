@@ -1,27 +1,17 @@
-"""``wmds bench``: real-time factor, compile time and µs per step of one run."""
+"""``wmds bench``: real-time factor, compile time and µs per step of one run
+(:mod:`wmds_service.studies.bench`)."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
-from typing import Any
+
+from wmds_service.cli.command import Command, parse_set
+from wmds_service.errors import InputError
 
 
-def register(sub: Any) -> None:
-    """Add the ``bench`` subcommand.
-
-    Parameters
-    ----------
-    sub : argparse._SubParsersAction
-        The ``wmds`` subparsers.
-    """
-    p = sub.add_parser(
-        "bench", help="time one run: real-time factor, compile, µs/step per component",
-        description="Runs SETUP on SCENARIO pinned to one CPU and reports the real-time "
-        "factor (compile excluded), the first-call compile/cache-load time, µs per step of "
-        "tire, motion control, plant and the whole loop, and (not timed) metrics, MCAP, "
-        "plots and the peak RSS of the run in a fresh process.")
+def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--duration", type=float, default=None,
                    help="simulate only the first S seconds (default: the whole scenario)")
@@ -35,7 +25,6 @@ def register(sub: Any) -> None:
                    help="skip the cold-compile / cache-load measurement in fresh processes")
     p.add_argument("--no-rss", action="store_true", help="skip the peak-RSS subprocess")
     p.add_argument("--no-plots", action="store_true", help="skip timing the plots")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,9 +40,7 @@ def run(args: argparse.Namespace) -> int:
     int
         Exit status: 0 (a peak RSS over the limit is a warning on stderr, not a failure).
     """
-    from wmds_service.bench import format_report, run_bench
-    from wmds_service.cli import parse_set
-    from wmds_service.errors import InputError
+    from wmds_service.studies.bench import format_report, run_bench
 
     if args.repeats < 1:
         raise InputError("--repeats", f"must be >= 1, got {args.repeats}")
@@ -67,3 +54,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"wmds bench: warning: peak RSS {result['peak_rss_mb']:.0f} MB exceeds "
               f"{result['peak_rss_limit_mb']:.0f} MB", file=sys.stderr)
     return 0
+
+
+COMMAND = Command(
+    name="bench", help="time one run: real-time factor, compile, µs/step per component",
+    description="Runs SETUP on SCENARIO pinned to one CPU and reports the real-time "
+    "factor (compile excluded), the first-call compile/cache-load time, µs per step of "
+    "tire, motion control, plant and the whole loop, and (not timed) metrics, MCAP, "
+    "plots and the peak RSS of the run in a fresh process.",
+    add_arguments=add_arguments, run=run)

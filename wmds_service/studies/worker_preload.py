@@ -1,6 +1,6 @@
 """Imported once by the sweep's fork server, so that every sweep worker starts ready.
 
-``wmds_service.sweep`` runs its workers from a ``forkserver``: that server process imports
+``wmds_service.studies.sweep`` runs its workers from a ``forkserver``: that server process imports
 this module, which imports the simulation stack and runs one 10 ms job so that numba loads
 the compiled kernels (from its disk cache) and the lazy imports of the metrics happen. Each
 worker is then a fork of the server and starts with all of it in place, instead of paying
@@ -11,7 +11,7 @@ workers start with no simulation open (libsumo allows one per process).
 from __future__ import annotations
 
 from wmds_service.runner import prepare_job, run_job
-from wmds_service.sweep import run_one  # noqa: F401  (what the workers call)
+from wmds_service.studies.sweep import run_one  # noqa: F401  (what the workers call)
 
 WARM_UP_S = 0.01  # simulated seconds of the warm-up job
 

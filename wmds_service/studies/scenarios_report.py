@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from wmds_service.sweep import SweepJob, run_sweep
+from wmds_service.studies.sweep import SweepJob, run_sweep
 
 REPORT_SETUPS = ("dynCLC", "kinOLC")
 

@@ -49,7 +49,7 @@ TIRE_CALLS_PER_STEP = 3
 COMPILE_PROBE_S = 0.01  # reference length of the first (compiling) call
 # a fresh interpreter that times its own imports of the simulation stack
 _CHILD_CODE = (
-    "import json, sys, time; t0 = time.perf_counter(); import wmds_service.bench as b; "
+    "import json, sys, time; t0 = time.perf_counter(); import wmds_service.studies.bench as b; "
     "print(json.dumps(b._child(sys.argv[1:], t0)))"
 )
 
@@ -153,7 +153,7 @@ def _cache_hit(dispatcher: Any) -> bool | None:
 def _run_child(args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
     proc = subprocess.run(
         [sys.executable, "-c", _CHILD_CODE, *args], capture_output=True, text=True,
-        env=env, check=False, cwd=str(Path(__file__).resolve().parents[1]))
+        env=env, check=False, cwd=str(Path(__file__).resolve().parents[2]))
     if proc.returncode != 0:
         raise RuntimeError(f"bench child {args} failed:\n{proc.stderr[-2000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])

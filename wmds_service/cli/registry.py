@@ -1,0 +1,87 @@
+"""The ``wmds`` commands, listed explicitly, and the parser and dispatch built from them."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from wmds_service.cli import (
+    bench,
+    params,
+    reproduce,
+    run,
+    scenarios,
+    scenarios_report,
+    setups,
+    sweep,
+    tune,
+)
+from wmds_service.cli.command import Command
+from wmds_service.errors import InputError
+from wmds_service.scenarios.base import ScenarioError
+
+# in the order of ``wmds --help``
+COMMANDS: tuple[Command, ...] = (
+    run.COMMAND,
+    scenarios.COMMAND,
+    setups.COMMAND,
+    params.COMMAND,
+    reproduce.COMMAND,
+    sweep.COMMAND,
+    bench.COMMAND,
+    scenarios_report.COMMAND,
+    tune.COMMAND,
+)
+
+
+def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:
+    """The ``wmds`` parser with one subparser per command.
+
+    Parameters
+    ----------
+    commands : sequence of Command
+        The commands, in the order of ``wmds --help`` (``api.cli`` passes these plus
+        ``serve``).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Each subparser's ``func`` default is its command's ``run``.
+
+    Raises
+    ------
+    ValueError
+        Two commands share a name.
+    """
+    parser = argparse.ArgumentParser(prog="wmds", description="WMDS simulation toolchain")
+    sub = parser.add_subparsers(dest="command", required=True)
+    seen: set[str] = set()
+    for command in commands:
+        if command.name in seen:
+            raise ValueError(f"two wmds commands are named '{command.name}'")
+        seen.add(command.name)
+        p = sub.add_parser(command.name, help=command.help, description=command.description)
+        command.add_arguments(p)
+        p.set_defaults(func=command.run)
+    return parser
+
+
+def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` and run the chosen command; bad input exits with 2, a scenario that
+    cannot run (e.g. SUMO failed) with 3."""
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except InputError as exc:
+        print(f"wmds: error: {exc}", file=sys.stderr)
+        return 2
+    except ScenarioError as exc:
+        print(f"wmds: error: {exc}", file=sys.stderr)
+        return 3
+
+
+def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = COMMANDS) -> int:
+    """Run ``wmds`` with ``commands`` (default: those of this layer, without ``serve``; the
+    ``wmds`` console script is ``api.cli:main``)."""
+    return dispatch(build_parser(commands), argv)

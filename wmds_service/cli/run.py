@@ -1,0 +1,71 @@
+"""``wmds run``: one scenario (or an uploaded trajectory) with one control setup."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from wmds_service.cli.command import Command, parse_set
+
+
+def add_arguments(r: argparse.ArgumentParser) -> None:
+    src = r.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", help="scenario name (see `wmds scenarios`)")
+    src.add_argument("--trajectory", help="uploaded trajectory file (CSV or MCAP)")
+    r.add_argument("--setup", default="dynCLC", help="kinOLC, dynOLC, kinCLC, dynCLC")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="parameter override (see `wmds params`), repeatable")
+    r.add_argument("--duration", type=float, default=None, help="run only the first N s")
+    r.add_argument("--seed", type=int, default=0, help="traffic / noise seed")
+    r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--no-mcap", action="store_true", help="skip the MCAP log")
+
+
+def summary_table(metrics: dict[str, Any]) -> str:
+    """A short human-readable summary of one run's metrics."""
+    lines = [
+        f"scenario {metrics['scenario']}  setup {metrics['setup']}  "
+        f"duration {metrics['duration_s']:.1f} s",
+        f"{'axis':8s} {'unit':8s} {'rms':>8s} {'p95|e|':>8s} {'max|e|':>8s} "
+        f"{'drift/min':>10s} {'lat ms':>7s}",
+    ]
+    for axis, e in metrics["errors"].items():
+        lines.append(
+            f"{axis:8s} {e['unit']:8s} {e['rms']:8.3f} {e['p95_abs']:8.3f} {e['max_abs']:8.3f} "
+            f"{e['drift_per_min']:10.3f} {e['latency_ms']:7.0f}")
+    w = metrics["workspace"]
+    a = metrics["actuators"]
+    lines.append(
+        f"workspace: max distance {w['max_distance_m']:.1f} m, bbox {w['bbox_m'][0]:.1f} x "
+        f"{w['bbox_m'][1]:.1f} m, hull {w['hull_area_m2']:.0f} m^2, "
+        f"tilt {w['max_tilt_rad']:.3f} rad"
+        + ("  EXCEEDS LIMIT" if w.get("exceeds_limit") else ""))
+    lines.append(
+        f"actuators: friction use max {a['friction_utilization_max']:.2f}, torque peak "
+        f"{a['drive_torque_peak_nm']:.0f} N m, power peak {a['power_peak_w'] / 1000:.1f} kW, "
+        f"energy {a['energy_j'] / 1000:.1f} kJ")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from wmds_service.runner import prepare_job, prepare_trajectory_job, run_job, write_artifacts
+
+    params = parse_set(args.set)
+    if args.trajectory is not None:
+        job, ref = prepare_trajectory_job(Path(args.trajectory), args.setup, args.duration,
+                                          params)
+        result, metrics = run_job(job, reference=ref, seed=args.seed)
+    else:
+        job = prepare_job(args.scenario, args.setup, args.duration, params)
+        result, metrics = run_job(job, seed=args.seed)
+    out = Path(args.out)
+    write_artifacts(result, metrics, out, mcap=not args.no_mcap)
+    print(summary_table(metrics))
+    print(f"wrote {out}/metrics.json" + ("" if args.no_mcap else f", {out}/run.mcap") +
+          ", plots")
+    return 0
+
+
+COMMAND = Command(name="run", help="run one scenario with one control setup",
+                  add_arguments=add_arguments, run=run)
