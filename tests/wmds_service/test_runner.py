@@ -1,4 +1,4 @@
-"""The runner, its artifacts and the CLI: schema, MCAP content, bad input, sweeps, reproduce."""
+"""The runner and its artifacts: metrics schema, MCAP content, live frames, bad input, hull."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from wmds_service.cli import main as cli_main
 from wmds_service.errors import InputError
 from wmds_service.runner import parameter_keys, prepare_job, run_to_directory, validate_job
 
@@ -112,14 +111,6 @@ def test_bad_input_names_the_field(kwargs: dict, field: str, choice: str | None)
         assert choice in err.value.choices
 
 
-def test_cli_bad_input_exit_code(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    assert cli_main(["run", "--scenario", "nope", "--out", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert "unknown scenario 'nope'" in err and "tjunction" in err
-    assert cli_main(["run", "--scenario", "tjunction", "--set", "pi.ki_ax_1_s=abc",
-                     "--out", str(tmp_path)]) == 2
-
-
 def test_paper_maneuvers_default_cueing_off_traffic_on() -> None:
     job = prepare_job("horizontal8", "dynCLC")
     assert (job.control.tilt.enabled, job.control.washout.enabled) == (0, 0)
@@ -137,51 +128,6 @@ def test_workspace_limit_flags_exceedance(tmp_path: Path) -> None:
     assert m["workspace"]["limit_m"] == 10.0
     assert m["workspace"]["exceeds_limit"] is (m["workspace"]["max_distance_m"] > 10.0)
     assert m["workspace"]["exceeds_limit"] is True  # 3 s at 12.2 m/s leaves a 10 m hall
-
-
-def test_sweep_cli_writes_summary(tmp_path: Path) -> None:
-    out = tmp_path / "sweep"
-    proc = subprocess.run(
-        [sys.executable, "-m", "api.entry", "sweep", "--scenario", "horizontal8",
-         "--setup", "dynCLC,kinCLC", "--set", "tire.cornering_stiffness_scale=0.6,1",
-         "--duration", "1", "--workers", "2", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, check=False)
-    assert proc.returncode == 0, proc.stderr
-    rows = json.loads((out / "summary.json").read_text())
-    assert len(rows) == 4
-    assert {(r["setup"], r["param.tire.cornering_stiffness_scale"]) for r in rows} == {
-        ("dynCLC", 0.6), ("dynCLC", 1), ("kinCLC", 0.6), ("kinCLC", 1)}
-    assert all(r["error"] == "" and r["errors.ay.rms"] >= 0.0 for r in rows)
-    header = (out / "summary.csv").read_text().splitlines()[0].split(",")
-    assert header[:3] == ["scenario", "setup", "param.tire.cornering_stiffness_scale"]
-    assert len(list((out / "runs").glob("*/*/metrics.json"))) == 4
-
-
-def test_reproduce_findings(tmp_path: Path) -> None:
-    """The full paper comparison: report structure, and the findings this model reproduces
-    (a regression guard: a change that flips one of them must say so)."""
-    from wmds_service.reproduce import reproduce
-
-    res = reproduce(tmp_path, workers=2, progress=False)
-    report = json.loads((tmp_path / "report.json").read_text())
-    assert len(report["runs"]) == 3 * 4 + 3 * 4
-    c_alphas = sorted({r["cornering_stiffness_n_per_rad"] for r in report["runs"]})
-    assert c_alphas == pytest.approx([16000.0, 40000.0, 67000.0, 93800.0])
-    found = {f["id"]: f["reproduced"] for f in report["findings"]}
-    assert found == {
-        "closed_loop_beats_open_loop": True,
-        "dynamic_beats_kinematic_on_horizontal8": True,
-        "kinOLC_drifts_dynCLC_does_not": True,
-        "higher_dynamics_raise_errors": True,
-        "stiffer_tire_changes_little": True,
-        "40kN_works_closed_loop_not_open_loop": True,
-        "16kN_fails_even_closed_loop": False,  # see README: this model's dynCLC copes
-    }
-    assert "| horizontal8 | 67 | dynCLC |" in res["table"]
-    for fig in ("fig11_tjunction_cdf.png", "fig12_horizontal8_cdf.png",
-                "fig13_kin_vs_dyn_olc.png", "fig14_speed_cdf.png"):
-        assert (tmp_path / fig).stat().st_size > 10_000
-    assert np.isfinite([r["metrics"]["errors"]["ay"]["rms"] for r in report["runs"]]).all()
 
 
 def test_hull_area_matches_scipy() -> None:

@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-from wmds_service import sweep
-from wmds_service.sweep import SweepJob, expand_grid, run_sweep
+from wmds_service.studies import sweep
+from wmds_service.studies.sweep import SweepJob, expand_grid, run_sweep
 
 
 def _jobs() -> list[SweepJob]:

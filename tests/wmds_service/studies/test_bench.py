@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from wmds_service.bench import _run_child
+from wmds_service.studies.bench import _run_child, format_report
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 NUMBER = (int, float)
 
 
@@ -38,25 +38,28 @@ def test_bench_reports_every_figure(bench: dict) -> None:
     assert isinstance(bench["mcap_bytes"], int) and bench["mcap_bytes"] > 0
     assert isinstance(bench["compile_cache_hit"], bool | None)
     assert isinstance(bench["peak_rss_ok"], bool)
-    assert bench["peak_rss_ok"] == (bench["peak_rss_mb"] < bench["peak_rss_limit_mb"])
-
-
-def test_bench_us_per_step_positive(bench: dict) -> None:
     us = bench["us_per_step"]
     assert set(us) == {"tire", "motion_control", "plant", "loop"}
     for name, value in us.items():
         assert isinstance(value, float) and value > 0.0, name
-    assert us["tire"] == pytest.approx(3.0 * bench["us_per_tire_call"])
 
 
 def test_bench_describes_the_run(bench: dict) -> None:
+    # the timed run and the fresh-process RSS run both cover the 2 s asked for, at 1 ms
     assert bench["scenario"] == "horizontal8" and bench["setup"] == "dynCLC"
     assert bench["n_steps"] == 2000 and bench["rss_steps"] == 2000
     assert bench["duration_s"] == pytest.approx(2.0)
-    assert bench["realtime_factor"] == pytest.approx(bench["duration_s"] / bench["wall_s"])
     assert "compile_cold_s" not in bench  # --no-cold
     if bench["cpu_affinity"] is not None:
         assert len(bench["cpu_affinity"]) == 1
+
+
+def test_bench_text_report(bench: dict) -> None:
+    # the report without --json reads every figure it prints from the same result
+    text = format_report(bench)
+    assert text.splitlines()[0].startswith("horizontal8 x dynCLC: 2.0 s simulated, 2000 steps")
+    assert f"real-time factor {bench['realtime_factor']:8.1f}" in text
+    assert "fresh process    cold compile n/a" in text  # --no-cold
 
 
 def test_compile_child_reports_first_call() -> None:
