@@ -27,7 +27,6 @@ import json
 import os
 import platform
 import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -42,6 +41,7 @@ from plant._jit import JIT_ENABLED, kernel, kernel_source_hash
 from plant.model import plant_step
 from plant.tire import mf52_forces
 from wmds_service.control.closed_loop import controller_step
+from wmds_service.processes import run_python
 
 FloatArray = NDArray[np.float64]
 RSS_LIMIT_MB = 200.0
@@ -150,10 +150,8 @@ def _cache_hit(dispatcher: Any) -> bool | None:
     return None
 
 
-def _run_child(args: list[str], env: dict[str, str] | None = None) -> dict[str, Any]:
-    proc = subprocess.run(
-        [sys.executable, "-c", _CHILD_CODE, *args], capture_output=True, text=True,
-        env=env, check=False, cwd=str(Path(__file__).resolve().parents[1]))
+def _run_child(args: list[str], numba_cache_dir: str | None = None) -> dict[str, Any]:
+    proc = run_python(["-c", _CHILD_CODE, *args], numba_cache_dir=numba_cache_dir)
     if proc.returncode != 0:
         raise RuntimeError(f"bench child {args} failed:\n{proc.stderr[-2000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -178,11 +176,8 @@ def fresh_process_compile(scenario: str, setup: str) -> dict[str, Any]:
         stack in the second child).
     """
     with tempfile.TemporaryDirectory(prefix="wmds-bench-numba-") as cache:
-        env = dict(os.environ)
-        env["NUMBA_CACHE_DIR"] = cache
-        env.pop("WMDS_NUMBA_CACHE_KEYED", None)  # the children keep the directory given
-        cold = _run_child(["compile", scenario, setup], env)
-        warm = _run_child(["compile", scenario, setup], env)
+        cold = _run_child(["compile", scenario, setup], cache)
+        warm = _run_child(["compile", scenario, setup], cache)
     return {"compile_cold_s": cold["first_call_s"], "compile_cold_cache_hit": cold["cache_hit"],
             "compile_cache_load_s": warm["first_call_s"],
             "compile_cache_load_hit": warm["cache_hit"], "import_s": warm["import_s"]}

@@ -44,8 +44,9 @@ from wmds_service.errors import InputError
 from wmds_service.metrics import compute_metrics
 from wmds_service.outputs import write_mcap, write_metrics, write_plots
 from wmds_service.reference import ReferenceMotion
-from wmds_service.scenarios import ScenarioInfo, build_reference, get_scenario
+from wmds_service.scenarios import ScenarioInfo, file_spec, get_scenario, resolve
 from wmds_service.scenarios import list_scenarios as _list_scenarios
+from wmds_service.scenarios.trajectory_file import FILE_SOURCE
 from wmds_service.simulation import SimulationResult, simulate
 
 FrameCallback = Callable[[dict[str, float]], None]
@@ -93,7 +94,11 @@ def _split_params(params: Mapping[str, Any]) -> tuple[dict, dict, dict]:
 
 @dataclass(frozen=True, slots=True)
 class JobConfig:
-    """A validated job: everything ``simulate`` needs."""
+    """A validated job: everything ``simulate`` needs.
+
+    ``spec`` is what the reference is built from (:func:`wmds_service.scenarios.resolve`):
+    the scenario name, or ``file:<path>`` for a trajectory job.
+    """
 
     scenario: ScenarioInfo
     setup_name: str
@@ -102,24 +107,30 @@ class JobConfig:
     duration_s: float | None
     overrides: dict[str, Any]
     workspace_limit_m: float | None
+    spec: str
 
 
-def prepare_job(
-    scenario: str, setup: str, duration_s: float | None = None,
-    params: Mapping[str, Any] | None = None,
-) -> JobConfig:
-    """Validate a job and resolve its parameters; bad input raises :class:`InputError`."""
-    info = get_scenario(scenario)
+@dataclass(frozen=True, slots=True)
+class _Resolved:
+    plant: PlantParams
+    control: ControlParams
+    workspace_limit_m: float | None
+
+
+def _resolve_parameters(
+    cueing_on_by_default: bool, setup: str, duration_s: float | None,
+    params: Mapping[str, Any],
+) -> _Resolved:
+    """Check the setup, duration and overrides; resolve plant and control parameters."""
     get_setup(setup)
     if duration_s is not None:
         if isinstance(duration_s, bool) or not isinstance(duration_s, int | float) or not (
                 math.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S):
             raise InputError("duration_s", f"must be a number in (0, {MAX_DURATION_S}] s, "
                              f"got {duration_s!r}")
-    params = dict(params or {})
     plant_o, control_o, run_o = _split_params(params)
-    # paper maneuvers: tilt coordination and washout off (paper §4); traffic: on
-    cue = 1 if info.cueing_on_by_default else 0
+    # paper maneuvers: tilt coordination and washout off (paper §4); traffic, files: on
+    cue = 1 if cueing_on_by_default else 0
     control_o = {"tilt.enabled": cue, "washout.enabled": cue, **control_o}
     try:
         plant = apply_overrides(load_plant_params(), plant_o)
@@ -129,29 +140,40 @@ def prepare_job(
     limit = run_o.get("workspace.limit_m")
     if limit is not None and not (isinstance(limit, int | float) and limit > 0):
         raise InputError("params.workspace.limit_m", f"must be > 0, got {limit!r}")
-    return JobConfig(scenario=info, setup_name=setup, plant=plant, control=control,
+    return _Resolved(plant, control, float(limit) if limit is not None else None)
+
+
+def prepare_job(
+    scenario: str, setup: str, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None,
+) -> JobConfig:
+    """Validate a job on a library scenario and resolve its parameters; bad input raises
+    :class:`InputError`. Only library names are accepted (a job request never names a
+    file of the server)."""
+    info = get_scenario(scenario)
+    params = dict(params or {})
+    r = _resolve_parameters(info.cueing_on_by_default, setup, duration_s, params)
+    return JobConfig(scenario=info, setup_name=setup, plant=r.plant, control=r.control,
                      duration_s=duration_s, overrides=params,
-                     workspace_limit_m=float(limit) if limit is not None else None)
+                     workspace_limit_m=r.workspace_limit_m, spec=scenario)
 
 
 def prepare_trajectory_job(
     path: Path, setup: str, duration_s: float | None = None,
     params: Mapping[str, Any] | None = None,
 ) -> tuple[JobConfig, ReferenceMotion]:
-    """A job on an uploaded trajectory file (CSV or MCAP): cueing on by default, as for
-    traffic scenarios. Bad files raise :class:`InputError` naming the file and line."""
-    from wmds_service.scenarios import load_trajectory
-
-    base = prepare_job("standstill", setup, duration_s, {
-        "tilt.enabled": 1, "washout.enabled": 1, **dict(params or {})})
-    ref = load_trajectory(Path(path), base.plant.solver.dt_s)
+    """A job on an uploaded trajectory file (CSV or MCAP), source ``file``: cueing on by
+    default, as for traffic scenarios. Bad files raise :class:`InputError` naming the file
+    and line. The scenario is named ``file:<file name>`` in the metrics and outputs."""
+    params = dict(params or {})
+    r = _resolve_parameters(FILE_SOURCE.cueing_on_by_default, setup, duration_s, params)
+    spec = file_spec(Path(path))
+    ref = resolve(spec, allow_files=True).reference(r.plant.solver.dt_s)
     if duration_s is not None and duration_s < ref.duration_s:
         ref = ref.truncated(duration_s)
-    info = ScenarioInfo(name=ref.name, source="file", description=ref.description,
-                        duration_s=ref.duration_s, cueing_on_by_default=True)
-    job = JobConfig(scenario=info, setup_name=setup, plant=base.plant, control=base.control,
-                    duration_s=duration_s, overrides=dict(params or {}),
-                    workspace_limit_m=base.workspace_limit_m)
+    job = JobConfig(scenario=FILE_SOURCE.info(ref), setup_name=setup, plant=r.plant,
+                    control=r.control, duration_s=duration_s, overrides=params,
+                    workspace_limit_m=r.workspace_limit_m, spec=spec)
     return job, ref
 
 
@@ -164,7 +186,8 @@ def validate_job(
 
 
 def job_reference(job: JobConfig, seed: int = 0) -> ReferenceMotion:
-    ref = build_reference(job.scenario.name, job.plant.solver.dt_s, seed=seed)
+    """The reference motion of a prepared job (truncated to its duration)."""
+    ref = resolve(job.spec, allow_files=True).reference(job.plant.solver.dt_s, seed)
     if job.duration_s is not None and job.duration_s < ref.duration_s:
         ref = ref.truncated(job.duration_s)
     return ref

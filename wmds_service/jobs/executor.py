@@ -15,17 +15,16 @@ import json
 import logging
 import os
 import signal
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import msgpack  # type: ignore[import-untyped]
 
-import wmds_service
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
 from wmds_service.jobs.worker import PARENT_PID_ENV, PART_SUFFIX, STREAM_FILE, WORKER_MODULE
+from wmds_service.processes import start_python
 
 log = logging.getLogger(__name__)
 
@@ -208,17 +207,15 @@ class JobExecutor:
             config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every}
             (job_dir / "job.json").write_text(json.dumps(config, indent=2))
             with (job_dir / "worker.log").open("ab") as log_file:
-                proc = await asyncio.create_subprocess_exec(
-                    sys.executable,
-                    "-m",
-                    WORKER_MODULE,
-                    job.id,
-                    str(job_dir),
+                # the child imports wmds_service from this tree (installed or not), with
+                # unbuffered output; PARENT_PID_ENV lets it notice a dead server
+                proc = await start_python(
+                    ["-m", WORKER_MODULE, job.id, str(job_dir)],
+                    env_extra={PARENT_PID_ENV: str(os.getpid())},
                     stdin=asyncio.subprocess.PIPE,
                     stdout=asyncio.subprocess.PIPE,
                     stderr=log_file,
                     start_new_session=True,
-                    env=self._worker_env(),
                 )
         except OSError as error:
             self._finish(job.id, JobStatus.FAILED, error=f"could not start worker: {error}")
@@ -321,16 +318,6 @@ class JobExecutor:
         part = self.job_dir(job_id) / (STREAM_FILE + PART_SUFFIX)
         with contextlib.suppress(FileNotFoundError):
             os.replace(part, self.job_dir(job_id) / STREAM_FILE)
-
-    @staticmethod
-    def _worker_env() -> dict[str, str]:
-        env = dict(os.environ)
-        # the worker imports wmds_service from the same tree as the server, installed or not
-        root = str(Path(wmds_service.__file__).resolve().parent.parent)
-        env["PYTHONPATH"] = os.pathsep.join(filter(None, [root, env.get("PYTHONPATH")]))
-        env.setdefault("PYTHONUNBUFFERED", "1")
-        env[PARENT_PID_ENV] = str(os.getpid())
-        return env
 
     # -- cancel ----------------------------------------------------------------------------
 

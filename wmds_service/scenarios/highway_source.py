@@ -39,13 +39,20 @@ import math
 import os
 import warnings
 from dataclasses import dataclass, field
+from importlib.metadata import version
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from wmds_service.reference import ReferenceMotion
-from wmds_service.scenarios._worker import run_in_worker
-from wmds_service.scenarios.base import ScenarioError
+from wmds_service.scenarios.base import (
+    Record,
+    ScenarioError,
+    ScenarioInfo,
+    TrafficSimulator,
+    simulate_in_child,
+)
 from wmds_service.scenarios.path_reference import (
     SmoothPath,
     clean_polyline,
@@ -236,7 +243,7 @@ def _speed_limit_profile(path: SmoothPath, driver: CarefulDriver, v_cap: float
     return s, np.sqrt(v2)
 
 
-def _make_ego_class():  # noqa: ANN202 - the class needs highway_env, imported in the worker
+def _make_ego_class():  # noqa: ANN202 - the class needs highway_env, imported in the child
     from highway_env.vehicle.behavior import IDMVehicle
 
     class _CarefulEgo(IDMVehicle):
@@ -332,7 +339,8 @@ def _make_ego_class():  # noqa: ANN202 - the class needs highway_env, imported i
 
 
 def record_ego(name: str, seed: int) -> dict[str, np.ndarray]:
-    """Run a highway-env scenario headless and record the ego (call inside a worker).
+    """Run a highway-env scenario headless and record the ego (call inside a child process:
+    the target :data:`RECORD_TARGET`).
 
     Returns
     -------
@@ -413,9 +421,10 @@ def record_ego(name: str, seed: int) -> dict[str, np.ndarray]:
 
 
 def simulate(name: str, seed: int = 0) -> dict[str, np.ndarray]:
-    """Run the scenario in a worker process; returns the ego record."""
+    """Run the scenario in a child process; returns the ego record."""
     _spec(name)
-    return run_in_worker("highway-env", name, seed, {})
+    return simulate_in_child("highway-env", name, RECORD_TARGET,
+                             {"name": name, "seed": int(seed)})
 
 
 def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) -> ReferenceMotion:
@@ -436,3 +445,30 @@ def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) ->
         duration_s=spec.duration_s, dt_s=dt_s, name=spec.name, source="highway-env",
         description=spec.description, path_sigma_m=PATH_SIGMA_M,
     )
+
+
+#: The child-process target of a highway-env run (:func:`record_ego`).
+RECORD_TARGET = "wmds_service.scenarios.highway_source:record_ego"
+
+
+def input_digest(name: str) -> str:
+    """What a highway-env reference depends on besides the code: the highway-env and
+    gymnasium versions (the road networks and traffic come from the environments)."""
+    _spec(name)
+    return f"highway-env {version('highway-env')} gymnasium {version('gymnasium')}"
+
+
+def _simulate(name: str, seed: int, cache_root: Path) -> Record:
+    return simulate(name, seed)  # nothing is built: cache_root is not needed
+
+
+SIMULATOR = TrafficSimulator(
+    kind="highway-env",
+    scenarios={s.name: ScenarioInfo(name=s.name, source="highway-env",
+                                    description=s.description, duration_s=s.duration_s,
+                                    cueing_on_by_default=True)
+               for s in HIGHWAY_SCENARIOS.values()},
+    simulate=_simulate,
+    reference_from_record=reference_from_record,
+    input_digest=input_digest,
+)

@@ -16,13 +16,13 @@ yaw acceleration = a kappa + v² dkappa/ds. Roll, pitch and heave are zero (flat
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from wmds_service.reference import ReferenceMotion
-from wmds_service.scenarios.base import ScenarioInfo
+from wmds_service.scenarios.base import ScenarioError, ScenarioInfo
 
 FloatArray = NDArray[np.float64]
 
@@ -177,13 +177,39 @@ PAPER_SCENARIOS: dict[str, ScenarioInfo] = {
 }
 
 
+_BUILDERS: dict[str, Callable[[float], ReferenceMotion]] = {
+    "tjunction": tjunction,
+    "horizontal8": lambda dt_s: horizontal8(12.2, 60.0, dt_s),
+    "horizontal8-slow": lambda dt_s: horizontal8(7.1, 60.0, dt_s, name="horizontal8-slow"),
+    "standstill": standstill,
+}
+
+
 def build_paper_reference(name: str, dt_s: float) -> ReferenceMotion:
-    if name == "tjunction":
-        return tjunction(dt_s)
-    if name == "horizontal8":
-        return horizontal8(12.2, 60.0, dt_s)
-    if name == "horizontal8-slow":
-        return horizontal8(7.1, 60.0, dt_s, name="horizontal8-slow")
-    if name == "standstill":
-        return standstill(dt_s)
-    raise KeyError(name)
+    """The reference of paper maneuver ``name`` (a key of :data:`PAPER_SCENARIOS`) at step
+    ``dt_s`` (s).
+
+    Raises
+    ------
+    ScenarioError
+        Unknown name (the message lists the paper maneuvers).
+    """
+    try:
+        builder = _BUILDERS[name]
+    except KeyError:
+        raise ScenarioError(f"unknown paper scenario '{name}' "
+                            f"(known: {', '.join(PAPER_SCENARIOS)})") from None
+    return builder(dt_s)
+
+
+class PaperSource:
+    """The paper's maneuvers as a scenario source (analytic, the seed is not used)."""
+
+    kind = "paper"
+    scenarios: Mapping[str, ScenarioInfo] = PAPER_SCENARIOS
+
+    def reference(self, key: str, dt_s: float, seed: int = 0) -> ReferenceMotion:
+        return build_paper_reference(key, dt_s)
+
+
+PAPER_SOURCE = PaperSource()

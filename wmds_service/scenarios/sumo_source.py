@@ -8,7 +8,8 @@ there). For a run:
    ``netconvert -c <directory>.netccfg`` there (all netconvert options are recorded in that
    file). netconvert's output is deterministic apart from the comment header with the
    time stamp.
-2. :func:`record_ego` (inside a worker process, see :mod:`._worker`) runs libsumo with the
+2. :func:`record_ego` (inside a child process, see :func:`.base.simulate_in_child`) runs
+   libsumo with the
    scenario seed and records, per simulation step, the ego's lane, lane position, odometer,
    speed and SUMO's own position; after the run it assembles the polyline of every lane the
    ego drove on, in order, including the junction-internal lanes.
@@ -40,8 +41,13 @@ import numpy as np
 
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import _reverse_park
-from wmds_service.scenarios._worker import run_in_worker
-from wmds_service.scenarios.base import ScenarioError
+from wmds_service.scenarios.base import (
+    Record,
+    ScenarioError,
+    ScenarioInfo,
+    TrafficSimulator,
+    simulate_in_child,
+)
 from wmds_service.scenarios.path_reference import (
     DEFAULT_PATH_SIGMA_M,
     DEFAULT_SPEED_SIGMA_S,
@@ -205,9 +211,10 @@ def build_scenario(spec: SumoScenario, build_root: Path) -> Path:
     return final
 
 
-def record_ego(name: str, seed: int, build_dir: Path, *, traffic: bool = True
+def record_ego(name: str, seed: int, build_dir: Path | str, *, traffic: bool = True
                ) -> dict[str, np.ndarray]:
-    """Run the scenario in libsumo and record the ego (call only inside a worker process).
+    """Run the scenario in libsumo and record the ego (call only inside a child process:
+    the target :data:`RECORD_TARGET`).
 
     Parameters
     ----------
@@ -215,7 +222,7 @@ def record_ego(name: str, seed: int, build_dir: Path, *, traffic: bool = True
         Scenario name.
     seed : int
         SUMO's random seed (``--seed``).
-    build_dir : Path
+    build_dir : Path or str
         Folder returned by :func:`build_scenario`.
     traffic : bool
         False removes every moving vehicle but the ego as soon as it is inserted (parked
@@ -235,7 +242,7 @@ def record_ego(name: str, seed: int, build_dir: Path, *, traffic: bool = True
 
     spec = SUMO_SCENARIOS[name]
     os.environ["SUMO_HOME"] = str(sumo_home())
-    cfg = build_dir / spec.directory / f"{spec.directory}.sumocfg"
+    cfg = Path(build_dir) / spec.directory / f"{spec.directory}.sumocfg"
     with tempfile.TemporaryDirectory(prefix="wmds-sumo-") as tmp:
         log = Path(tmp) / "sumo-errors.log"
         try:
@@ -389,7 +396,7 @@ def _link_chain(traci, a: str, b: str) -> list[str]:  # noqa: ANN001
 
 def simulate(name: str, seed: int = 0, *, build_root: Path, traffic: bool = True
              ) -> dict[str, np.ndarray]:
-    """Build the scenario and run it in a worker process; returns the ego record.
+    """Build the scenario and run it in a child process; returns the ego record.
 
     ``traffic=False`` runs it on empty roads (see :func:`record_ego`).
 
@@ -400,8 +407,8 @@ def simulate(name: str, seed: int = 0, *, build_root: Path, traffic: bool = True
     """
     spec = _spec(name)
     build_dir = build_scenario(spec, build_root)
-    return run_in_worker("sumo", name, seed,
-                         {"build_dir": str(build_dir), "traffic": "1" if traffic else "0"})
+    return simulate_in_child("SUMO", name, RECORD_TARGET, {
+        "name": name, "seed": int(seed), "build_dir": str(build_dir), "traffic": bool(traffic)})
 
 
 def reference_from_record(name: str, rec: dict[str, np.ndarray], dt_s: float) -> ReferenceMotion:
@@ -454,3 +461,28 @@ def _spec(name: str) -> SumoScenario:
         return SUMO_SCENARIOS[name]
     except KeyError:
         raise ScenarioError(f"unknown SUMO scenario '{name}'") from None
+
+
+#: The child-process target of a SUMO run (:func:`record_ego`).
+RECORD_TARGET = "wmds_service.scenarios.sumo_source:record_ego"
+
+
+def input_digest(name: str) -> str:
+    """What a SUMO reference depends on besides the code: the scenario files and the SUMO
+    version (:func:`scenario_digest`)."""
+    return scenario_digest(_spec(name))
+
+
+def _simulate_cached(name: str, seed: int, cache_root: Path) -> Record:
+    return simulate(name, seed, build_root=cache_root / "sumo-build")
+
+
+SIMULATOR = TrafficSimulator(
+    kind="sumo",
+    scenarios={s.name: ScenarioInfo(name=s.name, source="sumo", description=s.description,
+                                    duration_s=s.duration_s, cueing_on_by_default=True)
+               for s in SUMO_SCENARIOS.values()},
+    simulate=_simulate_cached,
+    reference_from_record=reference_from_record,
+    input_digest=input_digest,
+)

@@ -1,22 +1,24 @@
-"""The traffic scenario registry: SUMO and highway-env scenarios and uploaded trajectories.
+"""The traffic sources: SUMO and highway-env scenarios behind the reference cache.
 
-Contract (used by the CLI, the runner and the service):
+Contract (used by :mod:`.registry`, the CLI and the service through it):
 
+``TRAFFIC_SOURCES: dict[str, TrafficSource]``
+    One :class:`TrafficSource` per simulator (``"sumo"``, ``"highway-env"``), each a
+    :class:`~wmds_service.scenarios.base.ScenarioSource`.
 ``TRAFFIC_SCENARIOS: dict[str, ScenarioInfo]``
     Every SUMO (``source="sumo"``) and highway-env (``source="highway-env"``) scenario,
     with ``cueing_on_by_default=True``.
 ``build_traffic_reference(name, dt_s=0.001, seed=0) -> ReferenceMotion``
-    Simulates the scenario in a worker process and builds its smooth reference
+    Simulates the scenario in a child process and builds its smooth reference
     (:mod:`.path_reference`). A simulator failure raises :class:`ScenarioError` with the
     simulator's message; the caller keeps running. The same ``(name, dt_s, seed)`` gives
     the identical reference, bit for bit.
-``load_trajectory_file(path, dt_s=0.001) -> ReferenceMotion``
-    An uploaded CSV / MCAP trajectory (see :mod:`.trajectory_file`).
 
 Caching: a finished reference is stored as ``.npz`` under
 ``<cache>/traffic-ref/<key>.npz``, where the key is the SHA-256 of the scenario name, seed,
-sample time, the scenario's input files (SUMO) or the highway-env / gymnasium versions, the
-numpy / scipy versions and the source code of the reference pipeline; SUMO networks are
+sample time, what the simulator declares as its inputs (SUMO: the scenario files and the
+SUMO version; highway-env: the highway-env / gymnasium versions), the numpy / scipy versions
+and the source code of the reference pipeline (:data:`PIPELINE_FILES`); SUMO networks are
 built under ``<cache>/sumo-build/``. ``<cache>`` is the ``cache_dir`` argument, else
 ``$WMDS_CACHE_DIR``, else ``~/.cache/wmds``. A cached reference is the same bytes the
 pipeline produces (npz stores float64 exactly).
@@ -27,7 +29,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from importlib.metadata import version
 from pathlib import Path
@@ -36,33 +38,24 @@ import numpy as np
 
 from wmds_service.reference import SIGNAL_UNITS, ReferenceMotion
 from wmds_service.scenarios import highway_source, sumo_source
-from wmds_service.scenarios.base import ScenarioError, ScenarioInfo
-from wmds_service.scenarios.trajectory_file import load_trajectory_file
+from wmds_service.scenarios.base import ScenarioError, ScenarioInfo, TrafficSimulator
 
 __all__ = [
+    "PIPELINE_FILES",
     "TRAFFIC_SCENARIOS",
+    "TRAFFIC_SOURCES",
+    "TrafficSource",
     "build_traffic_reference",
     "build_traffic_references",
     "default_cache_dir",
-    "load_trajectory_file",
 ]
 
 _CACHE_FORMAT = "wmds-traffic-ref-1"
-_PIPELINE_FILES = ("path_reference.py", "sumo_source.py", "highway_source.py",
-                   "_reverse_park.py", "_worker.py", "traffic.py")
-
-TRAFFIC_SCENARIOS: dict[str, ScenarioInfo] = {
-    **{
-        s.name: ScenarioInfo(name=s.name, source="sumo", description=s.description,
-                             duration_s=s.duration_s, cueing_on_by_default=True)
-        for s in sumo_source.SUMO_SCENARIOS.values()
-    },
-    **{
-        s.name: ScenarioInfo(name=s.name, source="highway-env", description=s.description,
-                             duration_s=s.duration_s, cueing_on_by_default=True)
-        for s in highway_source.HIGHWAY_SCENARIOS.values()
-    },
-}
+_PACKAGE = Path(__file__).resolve().parents[1]
+#: The code a traffic reference depends on (paths below ``wmds_service/``), in the cache key.
+PIPELINE_FILES = ("scenarios/path_reference.py", "scenarios/sumo_source.py",
+                  "scenarios/highway_source.py", "scenarios/_reverse_park.py",
+                  "scenarios/traffic.py", "processes/launcher.py", "processes/child.py")
 
 
 def default_cache_dir() -> Path:
@@ -71,19 +64,14 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "wmds"
 
 
-def _cache_key(name: str, dt_s: float, seed: int) -> str:
+def _cache_key(simulator: TrafficSimulator, name: str, dt_s: float, seed: int) -> str:
     h = hashlib.sha256()
     for part in (_CACHE_FORMAT, name, str(int(seed)), float(dt_s).hex(),
                  version("numpy"), version("scipy")):
         h.update(part.encode() + b"\0")
-    here = Path(__file__).resolve().parent
-    for fname in _PIPELINE_FILES:
-        h.update((here / fname).read_bytes() + b"\0")
-    if name in sumo_source.SUMO_SCENARIOS:
-        h.update(sumo_source.scenario_digest(sumo_source.SUMO_SCENARIOS[name]).encode())
-    else:
-        h.update(f"highway-env {version('highway-env')} gymnasium {version('gymnasium')}"
-                 .encode())
+    for fname in PIPELINE_FILES:
+        h.update((_PACKAGE / fname).read_bytes() + b"\0")
+    h.update(simulator.input_digest(name).encode())
     return h.hexdigest()
 
 
@@ -110,6 +98,66 @@ def _load(path: Path) -> ReferenceMotion | None:
                                    dt_s=float(z["_dt_s"]), **kw)
     except (OSError, KeyError, ValueError):
         return None  # unreadable or stale entry: rebuild
+
+
+class TrafficSource:
+    """A traffic simulator as a scenario source: simulation in a child process, the smooth
+    reference of the ego, and the reference cache (module docstring).
+
+    Parameters
+    ----------
+    simulator : TrafficSimulator
+    """
+
+    def __init__(self, simulator: TrafficSimulator) -> None:
+        self.simulator = simulator
+
+    @property
+    def kind(self) -> str:
+        return self.simulator.kind
+
+    @property
+    def scenarios(self) -> Mapping[str, ScenarioInfo]:
+        return self.simulator.scenarios
+
+    def reference(self, key: str, dt_s: float, seed: int = 0) -> ReferenceMotion:
+        """The reference of scenario ``key`` (see :func:`build_traffic_reference`)."""
+        return self.build(key, dt_s, seed)
+
+    def build(self, name: str, dt_s: float = 0.001, seed: int = 0, *,
+              cache_dir: Path | str | None = None, use_cache: bool = True) -> ReferenceMotion:
+        """The reference of scenario ``name``, from the cache where it is there."""
+        if name not in self.scenarios:
+            raise ScenarioError(f"unknown {self.kind} scenario '{name}' "
+                                f"(known: {', '.join(self.scenarios)})")
+        if not (isinstance(dt_s, int | float) and 0.0 < float(dt_s) <= 0.1):
+            raise ScenarioError(f"scenario '{name}': dt_s must be in (0, 0.1] s, got {dt_s!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
+                0 <= int(seed) < 2**31):
+            raise ScenarioError(f"scenario '{name}': seed must be an integer in [0, 2^31), "
+                                f"got {seed!r}")
+        root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+        entry = root / "traffic-ref" / f"{_cache_key(self.simulator, name, dt_s, seed)}.npz"
+        if use_cache and entry.is_file():
+            cached = _load(entry)
+            if cached is not None:
+                return cached
+        rec = self.simulator.simulate(name, int(seed), root)
+        ref = self.simulator.reference_from_record(name, rec, float(dt_s))
+        if use_cache:
+            _save(ref, entry)
+        return ref
+
+
+TRAFFIC_SOURCES: dict[str, TrafficSource] = {
+    sim.kind: TrafficSource(sim) for sim in (sumo_source.SIMULATOR, highway_source.SIMULATOR)
+}
+TRAFFIC_SCENARIOS: dict[str, ScenarioInfo] = {
+    name: info for source in TRAFFIC_SOURCES.values() for name, info in source.scenarios.items()
+}
+_SOURCE_OF: dict[str, TrafficSource] = {
+    name: source for source in TRAFFIC_SOURCES.values() for name in source.scenarios
+}
 
 
 def build_traffic_reference(name: str, dt_s: float = 0.001, seed: int = 0, *,
@@ -140,30 +188,11 @@ def build_traffic_reference(name: str, dt_s: float = 0.001, seed: int = 0, *,
     ScenarioError
         Unknown name, bad ``dt_s`` or ``seed``, or the simulator's failure message.
     """
-    if name not in TRAFFIC_SCENARIOS:
+    source = _SOURCE_OF.get(name)
+    if source is None:
         raise ScenarioError(f"unknown traffic scenario '{name}' "
                             f"(known: {', '.join(TRAFFIC_SCENARIOS)})")
-    if not (isinstance(dt_s, int | float) and 0.0 < float(dt_s) <= 0.1):
-        raise ScenarioError(f"scenario '{name}': dt_s must be in (0, 0.1] s, got {dt_s!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not (
-            0 <= int(seed) < 2**31):
-        raise ScenarioError(f"scenario '{name}': seed must be an integer in [0, 2^31), "
-                            f"got {seed!r}")
-    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    entry = root / "traffic-ref" / f"{_cache_key(name, dt_s, seed)}.npz"
-    if use_cache and entry.is_file():
-        cached = _load(entry)
-        if cached is not None:
-            return cached
-    if name in sumo_source.SUMO_SCENARIOS:
-        rec = sumo_source.simulate(name, seed, build_root=root / "sumo-build")
-        ref = sumo_source.reference_from_record(name, rec, float(dt_s))
-    else:
-        rec = highway_source.simulate(name, seed)
-        ref = highway_source.reference_from_record(name, rec, float(dt_s))
-    if use_cache:
-        _save(ref, entry)
-    return ref
+    return source.build(name, dt_s, seed, cache_dir=cache_dir, use_cache=use_cache)
 
 
 def build_traffic_references(names: Sequence[str], dt_s: float = 0.001, seed: int = 0, *,

@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 
 from wmds_service.errors import InputError
 from wmds_service.reference import ReferenceMotion
+from wmds_service.scenarios.base import ScenarioInfo
 from wmds_service.scenarios.path_reference import (
     DEFAULT_SPEED_SIGMA_S,
     SPEED_KERNEL_TRUNCATE,
@@ -381,10 +382,42 @@ def load_trajectory_file(path: Path | str, dt_s: float = 0.001) -> ReferenceMoti
     else:
         raise _err(p, "file", f"unknown file type '{p.suffix}' (use .csv or .mcap)")
     _validate(p, table, float(dt_s))
-    name = f"file:{p.name}"
+    name = f"{FILE_PREFIX}{p.name}"
     if "x_m" in table.columns:
         return _reference_from_pose(p, table.columns, float(dt_s), name)
     return _reference_from_accel(p, table.columns, float(dt_s), name)
+
+
+#: Prefix of a file scenario's name and of its spec (``file:<path>``).
+FILE_PREFIX = "file:"
+
+
+class FileSource:
+    """Uploaded trajectory files as a scenario source.
+
+    A file scenario has no name in the library: its key is the file path (spec
+    ``file:<path>``), its reference is named ``file:<file name>``, and it has traffic's
+    defaults (``cueing_on_by_default`` True: a recorded drive is reproduced with tilt
+    coordination and washout).
+    """
+
+    kind = "file"
+    scenarios: Mapping[str, ScenarioInfo] = {}
+    cueing_on_by_default = True
+
+    def reference(self, key: str, dt_s: float, seed: int = 0) -> ReferenceMotion:
+        """The reference of the trajectory file at path ``key`` (see
+        :func:`load_trajectory_file`; the seed is not used)."""
+        return load_trajectory_file(key, dt_s=dt_s)
+
+    def info(self, ref: ReferenceMotion) -> ScenarioInfo:
+        """The scenario record of a loaded file (name, description and duration from it)."""
+        return ScenarioInfo(name=ref.name, source=self.kind, description=ref.description,
+                            duration_s=ref.duration_s,
+                            cueing_on_by_default=self.cueing_on_by_default)
+
+
+FILE_SOURCE = FileSource()
 
 
 def write_trajectory_mcap(path: Path | str, samples: Iterable[Mapping[str, float]]) -> None:

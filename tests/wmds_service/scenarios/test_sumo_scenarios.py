@@ -1,4 +1,4 @@
-"""SUMO scenarios: real netconvert and libsumo runs, each in its own worker process."""
+"""SUMO scenarios: real netconvert and libsumo runs, each in its own child process."""
 
 from __future__ import annotations
 
@@ -13,8 +13,7 @@ import pytest
 
 from wmds_service.reference import SIGNAL_UNITS
 from wmds_service.scenarios import sumo_source
-from wmds_service.scenarios._worker import run_in_worker
-from wmds_service.scenarios.base import ScenarioError
+from wmds_service.scenarios.base import ScenarioError, simulate_in_child
 from wmds_service.scenarios.path_reference import reference_quality, smooth_path
 from wmds_service.scenarios.traffic import TRAFFIC_SCENARIOS, build_traffic_reference
 
@@ -167,13 +166,15 @@ def test_sumo_failure_is_a_scenario_error_and_the_caller_goes_on(cache_root: Pat
     routes = broken / "right_turn" / "right_turn.rou.xml"
     routes.write_text(routes.read_text().replace('edges="SC CE"', 'edges="SC NOPE"'))
     with pytest.raises(ScenarioError) as err:
-        run_in_worker("sumo", spec.name, 0, {"build_dir": str(broken)})
+        simulate_in_child("SUMO", spec.name, sumo_source.RECORD_TARGET,
+                          {"name": spec.name, "seed": 0, "build_dir": str(broken)})
     assert str(err.value) == (
         "scenario 'sumo-right-turn': SUMO failed: The edge 'NOPE' within the route 'r_ego' "
         "is not known.\n The route can not be build."
     )
     # this process is unaffected: the next simulation runs
-    rec = run_in_worker("sumo", spec.name, 0, {"build_dir": str(good)})
+    rec = simulate_in_child("SUMO", spec.name, sumo_source.RECORD_TARGET,
+                            {"name": spec.name, "seed": 0, "build_dir": str(good)})
     assert rec["t_s"].size > 100
 
 
