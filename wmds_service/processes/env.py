@@ -17,13 +17,15 @@ from :func:`child_env`:
 
 from __future__ import annotations
 
-import asyncio
 import os
 import subprocess
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # asyncio is imported by the one caller that starts asyncio children
+    import asyncio
 
 #: The folder that contains the ``wmds_service`` package (first on the child's PYTHONPATH).
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
@@ -101,5 +103,7 @@ async def start_python(args: Sequence[str], *, env_extra: Mapping[str, str] | No
     """
     if "env" in kwargs:
         raise TypeError("start_python builds the environment itself; pass env_extra")
+    import asyncio
+
     env = child_env(env_extra, extra_path=extra_path, numba_cache_dir=numba_cache_dir)
     return await asyncio.create_subprocess_exec(*_argv(args), env=env, **kwargs)
