@@ -1,5 +1,6 @@
 """Metrics of a run (schema in the README): acceleration error per axis (paper eq. 9-11),
-reference quality, workspace use and actuator demand. Computed vectorised after the run."""
+reference quality, what the driver gets (jerk), vestibular perception (``perception.py``),
+workspace use and actuator demand. Computed vectorised after the run."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from numpy.typing import NDArray
 from plant._jit import kernel
 from plant.layout import X, Y
 from wmds_service.control.layout import D
-from wmds_service.scenarios.path_reference import reference_quality
+from wmds_service.perception import PerceptionParams, perception_metrics
+from wmds_service.scenarios.path_reference import planar_jerk, reference_quality
 from wmds_service.simulation import SimulationResult, column
 
 FloatArray = NDArray[np.float64]
@@ -102,6 +104,16 @@ def _hull_area_sorted(x: FloatArray, y: FloatArray, chain: NDArray[np.int64]) ->
     return 0.5 * abs(area)
 
 
+def simulated_motion(result: SimulationResult) -> dict[str, float]:
+    """What the driver gets (``SimulationResult.perceived()``): the 2-D jerk magnitude
+    ``|d(ax, ay)/dt|`` by the definition of ``reference.jerk_p99_abs`` (central differences,
+    99th percentile), and its peak."""
+    ax, ay, _ = result.perceived()
+    jerk = planar_jerk(ax, ay, result.plant_params.solver.dt_s)
+    return {"jerk_p99_abs": float(np.percentile(jerk, 99.0)),
+            "jerk_max_abs": float(jerk.max())}
+
+
 def workspace(result: SimulationResult, limit_m: float | None = None) -> dict[str, Any]:
     """Hall floor the run needs: extent, distance from the start, hull area, path, tilt."""
     px = column(result.states, X.POS_X)
@@ -159,9 +171,11 @@ def actuators(result: SimulationResult) -> dict[str, float]:
 
 
 def compute_metrics(
-    result: SimulationResult, *, overrides: dict[str, Any], limit_m: float | None = None
+    result: SimulationResult, *, overrides: dict[str, Any], limit_m: float | None = None,
+    perception: PerceptionParams | None = None,
 ) -> dict[str, Any]:
-    """The metrics.json document of a run."""
+    """The metrics.json document of a run (``perception``: the perception model parameters,
+    default ``wmds_service/data/perception_default.toml``)."""
     ref = result.reference
     n = result.n_steps
     t = result.t_s
@@ -182,6 +196,8 @@ def compute_metrics(
             "yaw_acc": error_stats(ref.yaw_acc_rad_s2[:n], yz, t, "rad/s^2"),
         },
         "reference": reference_quality(ref),
+        "simulated": simulated_motion(result),
+        "perception": perception_metrics(result, perception),
         "workspace": workspace(result, limit_m),
         "actuators": actuators(result),
         "tracking": tracking(result),

@@ -146,7 +146,8 @@ def _json_with_null(names: tuple[str, ...], values: tuple[float, ...]) -> bytes:
 
 
 def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
-    """Error CDFs per axis (paper Fig. 11/12), reference vs simulated (Fig. 9/10), path."""
+    """Error CDFs per axis (paper Fig. 11/12), reference vs simulated (Fig. 9/10), path,
+    perceived vehicle vs perceived simulator (``perception.png``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -194,7 +195,45 @@ def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
     fig.tight_layout()
     paths.append(_save(fig, out_dir / "workspace.png"))
     plt.close(fig)
+    paths.append(_perception_plot(plt, result, out_dir / "perception.png"))
     return paths
+
+
+def _perception_plot(plt: Any, result: SimulationResult, path: Path) -> Path:
+    """Perceived vehicle vs perceived simulator per channel (``perception.py``), the
+    detection threshold as a band and the false cues shaded."""
+    from wmds_service.perception import (
+        CHANNEL_UNITS,
+        CHANNELS,
+        false_cue_mask,
+        load_perception_params,
+        perceived_signals,
+    )
+
+    params = load_perception_params()
+    sig = perceived_signals(result, params)
+    t = result.t_s
+    fig, axes = plt.subplots(len(CHANNELS), 1, figsize=(10, 10), sharex=True)
+    for a, ch in zip(axes, CHANNELS, strict=True):
+        veh, sim = sig[ch]
+        th = params.threshold.of(ch)
+        a.axhspan(-th, th, color="0.85", label="below threshold")
+        a.plot(t, veh, label="perceived vehicle")
+        a.plot(t, sim, label="perceived simulator", alpha=0.8)
+        lo = min(float(veh.min()), float(sim.min()), -th)
+        hi = max(float(veh.max()), float(sim.max()), th)
+        a.fill_between(t, lo, hi, where=false_cue_mask(veh, sim, th), color="tab:red",
+                       alpha=0.15, linewidth=0, label="false cue")
+        a.set_ylabel(f"{ch} [{CHANNEL_UNITS[ch].replace('^2', '²')}]")
+        a.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=4)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{result.reference.name} / {result.setup.name}: perceived motion "
+                 "(otoliths fx, fy; canals roll, pitch, yaw rate)")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+    return path
 
 
 def _save(fig: Any, path: Path) -> Path:

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from wmds_service.perception import report_cells
 from wmds_service.sweep import SweepJob, run_sweep
 
 PAPER_MANEUVERS = ("tjunction", "horizontal8", "horizontal8-slow")
@@ -133,8 +134,8 @@ def evaluate(runs: list[dict[str, Any]], ay_ref_rms: dict[str, float]) -> list[d
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """The printed comparison table (markdown)."""
     lines = ["| scenario | c_alpha kN/rad | setup | RMS Δax | RMS Δay | RMS Δψ̈ | p95 |Δay| | "
-             "max path dev m | score |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "max path dev m | score | perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         m = r["metrics"]
         e = m["errors"]
@@ -142,7 +143,7 @@ def comparison_table(runs: list[dict[str, Any]]) -> str:
             f"| {r['scenario']} | {r['cornering_stiffness_n_per_rad'] / 1000:g} | {r['setup']} "
             f"| {e['ax']['rms']:.3f} | {e['ay']['rms']:.3f} | {e['yaw_acc']['rms']:.3f} | "
             f"{e['ay']['p95_abs']:.3f} | {m['tracking']['path_deviation_max_m']:.1f} | "
-            f"{score(m):.3f} |")
+            f"{score(m):.3f} | {report_cells(m)} |")
     return "\n".join(lines)
 
 
@@ -214,7 +215,9 @@ def reproduce(out_dir: Path, *, workers: int | None = None,
                 f"{r['setup']} 7.1 m/s")
     findings = evaluate(runs, ay_ref_rms)
     report = {"runs": runs, "findings": findings,
-              "score_definition": "RMS(dax) + RMS(day) + 1 m * RMS(dyaw_acc) [m/s^2]"}
+              "score_definition": "RMS(dax) + RMS(day) + 1 m * RMS(dyaw_acc) [m/s^2]",
+              "perception_score_definition": "sum over fx, fy, roll_rate, pitch_rate, yaw_rate "
+              "of RMS(perceived vehicle - perceived simulator) / detection threshold"}
     with atomic_write(out_dir / "report.json") as fh:
         json.dump(report, fh, indent=2)
     sig = {(r["scenario"], r["setup"]): r for r in rows if "signals" in r}
@@ -235,7 +238,10 @@ def reproduce(out_dir: Path, *, workers: int | None = None,
     table = comparison_table(runs)
     md = ["# Reproduction of Betz et al. 2013, §4", "",
           "Tilt coordination and washout off (paper §4). Score = RMS(Δax) + RMS(Δay) + "
-          "1 m·RMS(Δψ̈) [m/s²]; Δ = reference − simulated (eq. 9-11).", "", table, "",
+          "1 m·RMS(Δψ̈) [m/s²]; Δ = reference − simulated (eq. 9-11). Perception score: "
+          "Σ over the five vestibular channels of the perceived RMS error in multiples of "
+          "the detection threshold; false cue s per channel (README, metrics.json).", "",
+          table, "",
           "## Findings", ""]
     for f in findings:
         mark = "reproduced" if f["reproduced"] else "NOT reproduced"

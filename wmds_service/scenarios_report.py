@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from wmds_service.perception import report_cells
 from wmds_service.sweep import SweepJob, run_sweep
 
 REPORT_SETUPS = ("dynCLC", "kinOLC")
@@ -27,12 +28,13 @@ def report_jobs(out_dir: Path, scenarios: list[str] | None = None) -> list[Sweep
 
 def table(rows: list[dict[str, Any]]) -> str:
     lines = ["| scenario | source | setup | cueing | RMS Δax | RMS Δay | RMS Δψ̈ | p95 |Δay| | "
+             "perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ | "
              "max dist m | bbox m | hull m² | tilt rad | friction use | energy kJ |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if "error" in r:
             lines.append(f"| {r['scenario']} | | {r['setup']} | | failed: {r['error']} "
-                         "| | | | | | | | | |")
+                         "| | | | | | | | | | | |")
             continue
         m = r["metrics"]
         e = m["errors"]
@@ -42,7 +44,8 @@ def table(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['scenario']} | {m['source']} | {r['setup']} | {cue} | {e['ax']['rms']:.3f} | "
             f"{e['ay']['rms']:.3f} | {e['yaw_acc']['rms']:.3f} | {e['ay']['p95_abs']:.3f} | "
-            f"{w['max_distance_m']:.1f} | {w['bbox_m'][0]:.1f} x {w['bbox_m'][1]:.1f} | "
+            f"{report_cells(m)} | {w['max_distance_m']:.1f} | "
+            f"{w['bbox_m'][0]:.1f} x {w['bbox_m'][1]:.1f} | "
             f"{w['hull_area_m2']:.0f} | {w['max_tilt_rad']:.3f} | "
             f"{a['friction_utilization_max']:.2f} | {a['energy_j'] / 1000:.0f} |")
     return "\n".join(lines)
@@ -65,7 +68,12 @@ def scenarios_report(out_dir: Path, *, scenarios: list[str] | None = None,
     md = ["# Scenario library: acceleration error and workspace", "",
           "Each scenario with its default cueing (paper maneuvers: tilt coordination and "
           "washout off, the WMDS drives them at full scale; traffic: on). Errors are "
-          "reference − simulated (eq. 9-11) and include what cueing leaves out by design.", "",
+          "reference − simulated (eq. 9-11) and include what cueing leaves out by design. "
+          "Perception score: Σ over fx, fy, roll, pitch, yaw rate of the RMS error between the "
+          "perceived vehicle and perceived simulator (otolith and canal models), each in "
+          "multiples of its detection threshold; false cue: seconds in which the simulator's "
+          "perceived signal is above threshold and the vehicle's is not (or of opposite "
+          "sign), per channel (README, metrics.json).", "",
           tab, "", "## Workspace (WMDS path over the hall floor)", ""]
     for job in jobs:
         if job.setup == "dynCLC":

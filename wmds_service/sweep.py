@@ -26,6 +26,7 @@ HEADLINE = (
     ("errors", "ay", "drift_per_min"), ("workspace", "max_distance_m"),
     ("workspace", "hull_area_m2"), ("actuators", "friction_utilization_max"),
     ("actuators", "power_peak_w"), ("actuators", "energy_j"),
+    ("perception", "score"), ("simulated", "jerk_p99_abs"),
 )
 
 

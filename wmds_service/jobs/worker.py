@@ -62,6 +62,8 @@ HEADLINE_KEYS: tuple[str, ...] = tuple(
     "actuators.friction_utilization_max",
     "actuators.power_peak_w",
     "actuators.energy_j",
+    "perception.score",
+    "simulated.jerk_p99_abs",
 )
 
 

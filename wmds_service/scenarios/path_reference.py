@@ -458,11 +458,15 @@ def reference_from_path(points_xy: ArrayLike, t_src_s: ArrayLike, v_src_m_s: Arr
                         dt_s=dt_s)
 
 
+def planar_jerk(ax: FloatArray, ay: FloatArray, dt_s: float) -> FloatArray:
+    """Magnitude of the planar jerk ``hypot(d ax/dt, d ay/dt)`` (m/s^3) of accelerations
+    sampled at ``dt_s``, derivatives by central differences (one-sided at the ends)."""
+    return np.hypot(np.gradient(ax, dt_s), np.gradient(ay, dt_s))
+
+
 def jerk_magnitude(ref: ReferenceMotion) -> FloatArray:
     """Magnitude of the planar jerk ``(d ax/dt, d ay/dt)`` in the vehicle frame (m/s^3)."""
-    jx = np.gradient(ref.ax_m_s2, ref.dt_s)
-    jy = np.gradient(ref.ay_m_s2, ref.dt_s)
-    return np.hypot(jx, jy)
+    return planar_jerk(ref.ax_m_s2, ref.ay_m_s2, ref.dt_s)
 
 
 def reference_quality(ref: ReferenceMotion) -> dict[str, float]:
