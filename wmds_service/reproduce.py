@@ -133,7 +133,7 @@ def evaluate(runs: list[dict[str, Any]], ay_ref_rms: dict[str, float]) -> list[d
 
 def comparison_table(runs: list[dict[str, Any]]) -> str:
     """The printed comparison table (markdown)."""
-    lines = ["| scenario | c_alpha kN/rad | setup | RMS Δax | RMS Δay | RMS Δψ̈ | p95 |Δay| | "
+    lines = ["| scenario | c_alpha kN/rad | setup | RMS Δax | RMS Δay | RMS Δψ̈ | p95 \\|Δay\\| | "
              "max path dev m | score | perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:

@@ -27,7 +27,7 @@ def report_jobs(out_dir: Path, scenarios: list[str] | None = None) -> list[Sweep
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    lines = ["| scenario | source | setup | cueing | RMS Δax | RMS Δay | RMS Δψ̈ | p95 |Δay| | "
+    lines = ["| scenario | source | setup | cueing | RMS Δax | RMS Δay | RMS Δψ̈ | p95 \\|Δay\\| | "
              "perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ | "
              "max dist m | bbox m | hull m² | tilt rad | friction use | energy kJ |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]

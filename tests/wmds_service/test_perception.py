@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -294,3 +295,33 @@ def test_tilt_off_leaves_the_roll_and_pitch_channels_silent() -> None:
         assert p[ch] == {"unit": "rad/s", "threshold": P.threshold.of(ch), "rms_error": 0.0,
                          "correlation": None, "false_cue_s": 0.0}
     assert p["yaw_rate"]["rms_error"] >= 0.0
+
+
+def _cells(line: str) -> int:
+    """Cells of a markdown table row (pipes escaped as \\| are text)."""
+    return len(re.split(r"(?<!\\)\|", line.strip())) - 2
+
+
+def test_reports_have_the_perception_columns() -> None:
+    """``wmds scenarios-report`` and ``wmds reproduce`` tables: a perception-score column
+    and the false-cue seconds of the five channels, from the run's metrics."""
+    from wmds_service.reproduce import comparison_table
+    from wmds_service.runner import prepare_job, run_job
+    from wmds_service.scenarios_report import table
+
+    _, m = run_job(prepare_job("tjunction", "dynCLC", 2.0))
+    p = m["perception"]
+    cells = f"{p['score']:.2f} | " + "/".join(f"{p[ch]['false_cue_s']:.1f}"
+                                               for ch in pc.CHANNELS)
+    assert pc.report_cells(m) == cells
+    rep = table([{"scenario": "tjunction", "setup": "dynCLC", "metrics": m, "cueing": "off"},
+                 {"scenario": "x", "setup": "dynCLC", "error": "boom"}]).splitlines()
+    assert "| perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ |" in rep[0]
+    ncols = _cells(rep[0])
+    assert all(_cells(line) == ncols for line in rep[1:])  # a well-formed markdown table
+    assert f"| {cells} |" in rep[2]
+    cmp = comparison_table([{"scenario": "tjunction", "setup": "dynCLC",
+                             "cornering_stiffness_n_per_rad": 67000.0, "metrics": m}])
+    head, delim, row = cmp.splitlines()
+    assert head.endswith("| perception score | false cue s fx/fy/φ̇/θ̇/ψ̇ |")
+    assert row.endswith(f"| {cells} |") and _cells(row) == _cells(head) == _cells(delim)
