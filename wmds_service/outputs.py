@@ -19,6 +19,7 @@ from wmds_service.control.layout import D
 from wmds_service.simulation import SimulationResult
 
 MCAP_CHUNK_ROWS = 2000  # samples converted to Python rows at a time
+PLOT_POINTS = 5000  # samples per line of perception.png
 
 
 @contextmanager
@@ -212,18 +213,23 @@ def _perception_plot(plt: Any, result: SimulationResult, path: Path) -> Path:
 
     params = load_perception_params()
     sig = perceived_signals(result, params)
-    t = result.t_s
+    # every k-th sample (the perceived signals are low-passed: 5000 points show them), and a
+    # false cue shaded where any sample of a block has one (short ones stay visible)
+    k = max(1, result.n_steps // PLOT_POINTS)
+    starts = np.arange(0, result.n_steps, k)
+    t = result.t_s[::k]
     fig, axes = plt.subplots(len(CHANNELS), 1, figsize=(10, 10), sharex=True)
     for a, ch in zip(axes, CHANNELS, strict=True):
         veh, sim = sig[ch]
         th = params.threshold.of(ch)
+        cue = np.maximum.reduceat(false_cue_mask(veh, sim, th), starts)
         a.axhspan(-th, th, color="0.85", label="below threshold")
-        a.plot(t, veh, label="perceived vehicle")
-        a.plot(t, sim, label="perceived simulator", alpha=0.8)
+        a.plot(t, veh[::k], label="perceived vehicle")
+        a.plot(t, sim[::k], label="perceived simulator", alpha=0.8)
         lo = min(float(veh.min()), float(sim.min()), -th)
         hi = max(float(veh.max()), float(sim.max()), th)
-        a.fill_between(t, lo, hi, where=false_cue_mask(veh, sim, th), color="tab:red",
-                       alpha=0.15, linewidth=0, label="false cue")
+        a.fill_between(t, lo, hi, where=cue, color="tab:red", alpha=0.15, linewidth=0,
+                       label="false cue")
         a.set_ylabel(f"{ch} [{CHANNEL_UNITS[ch].replace('^2', '²')}]")
         a.grid(True)
     axes[0].legend(loc="upper right", fontsize=8, ncol=4)
