@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
 from plant.layout import X, Y
@@ -90,12 +91,16 @@ def test_latency_of_a_constant_is_zero() -> None:
 
 
 # --------------------------------------------------------------------------- error statistics
+def _f64(a: object) -> NDArray[np.float64]:
+    return np.asarray(a, dtype=np.float64)
+
+
 def test_error_stats_of_a_sine() -> None:
     """e = A sin(2 pi f t) over whole periods: mean 0, rms A/sqrt(2), max A; |sin| of a
     uniform phase has the quantile function sin(q pi/2)."""
     amp, f, dt = 1.7, 2.0, 0.0005
-    t = np.arange(int(round(5.0 / dt))) * dt  # 10 periods, 1000 samples each
-    ref = amp * np.sin(2.0 * math.pi * f * t)
+    t = _f64(np.arange(int(round(5.0 / dt))) * dt)  # 10 periods, 1000 samples each
+    ref = _f64(amp * np.sin(2.0 * math.pi * f * t))
     s = error_stats(ref, np.zeros_like(ref), t, "m/s^2")
     assert set(s) == ERROR_KEYS
     assert s["unit"] == "m/s^2"
@@ -111,10 +116,10 @@ def test_error_stats_sign_and_drift() -> None:
     """e = ref - sim = c + slope t exactly (sim is noise, ref = sim + line): drift_per_min is
     the slope in units per minute, the mean the line's mean, and the sign is ref - sim."""
     dt = 0.001
-    t = np.arange(20_000) * dt  # 20 s
-    sim = np.random.default_rng(2).standard_normal(t.shape[0])
+    t = _f64(np.arange(20_000) * dt)  # 20 s
+    sim = _f64(np.random.default_rng(2).standard_normal(size=t.shape[0]))
     c, slope = -0.3, 0.025  # m/s^2, m/s^2 per s
-    line = c + slope * t
+    line = _f64(c + slope * t)
     s = error_stats(sim + line, sim, t, "m/s^2")
     assert s["drift_per_min"] == pytest.approx(slope * 60.0, rel=1e-9)
     assert s["mean"] == pytest.approx(c + slope * t.mean(), rel=1e-9)
@@ -130,8 +135,8 @@ def test_error_stats_percentiles_of_known_values() -> None:
     p, the rms sqrt(sum k^2 / 101) = sqrt(3350)."""
     rng = np.random.default_rng(4)
     mag = rng.permutation(101).astype(np.float64)
-    e = mag * rng.choice([-1.0, 1.0], size=101)
-    t = np.arange(101) * 0.01
+    e = _f64(mag * rng.choice([-1.0, 1.0], size=101))
+    t = _f64(np.arange(101) * 0.01)
     s = error_stats(e + 2.0, np.full(101, 2.0), t, "rad/s^2")
     assert s["unit"] == "rad/s^2"
     assert (s["p50_abs"], s["p95_abs"], s["p99_abs"], s["max_abs"]) == pytest.approx(
@@ -142,7 +147,7 @@ def test_error_stats_percentiles_of_known_values() -> None:
 
 def test_error_stats_latency_uses_the_time_grid() -> None:
     ref, sim = _shifted(3000, 9, seed=8)
-    t = np.arange(3000) * 0.002
+    t = _f64(np.arange(3000) * 0.002)
     assert error_stats(ref, sim, t, "m/s^2")["latency_ms"] == pytest.approx(18.0, abs=1e-9)
 
 

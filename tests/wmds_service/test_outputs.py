@@ -45,6 +45,7 @@ def _read(path: Path) -> dict[str, dict]:
     out: dict[str, dict] = {}
     with path.open("rb") as fh:
         for schema, channel, message in make_reader(fh).iter_messages():
+            assert schema is not None, channel.topic
             topic = out.setdefault(channel.topic, {
                 "schema_encoding": schema.encoding, "schema": json.loads(schema.data),
                 "message_encoding": channel.message_encoding, "log": [], "publish": [],

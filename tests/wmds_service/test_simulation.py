@@ -96,7 +96,7 @@ def test_simulate_rejects_a_reference_with_another_step(plant: PlantParams,
 def test_simulate_rejects_another_record_type(plant: PlantParams, cueing: ControlParams,
                                               h8: ReferenceMotion) -> None:
     with pytest.raises(ValueError, match="numpy.float32 or numpy.float64"):
-        simulate(h8.truncated(0.01), SETUPS["dynCLC"], plant, cueing, record_dtype=np.int32)
+        simulate(h8.truncated(0.01), SETUPS["dynCLC"], plant, cueing, record_dtype=np.int32)  # type: ignore[arg-type]
 
 
 # --------------------------------------------------------------------------- the record
