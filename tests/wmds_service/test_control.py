@@ -18,15 +18,24 @@ import pytest
 from scipy.optimize import brentq, minimize
 
 from plant import _jit
-from plant.layout import X
+from plant.layout import U, X
+from plant.model import initial_state
 from plant.params import PlantParams, load_plant_params
+from plant.plant_tire import load_plant_tire
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
+from wmds_service.control.closed_loop import (
+    CONTROLLER_WORK,
+    controller_step,
+    initial_controller_state,
+    initial_outputs,
+)
 from wmds_service.control.cueing import tilt_track
-from wmds_service.control.layout import D
+from wmds_service.control.layout import CS, REF, D
 from wmds_service.control.motion_control import solve_slip_angle, wheel_command
 from wmds_service.control.params import (
     SETUPS,
     ControlParams,
+    build_control_vector,
     load_control_params,
     static_loaded_radius_m,
 )
@@ -294,6 +303,38 @@ def test_kinematic_steer_follows_wheel_velocity(
     # an unwrapped previous angle stays unwrapped
     delta, _, _ = _wheel_command(plant, control, 3.0, 1.0, 400.0, 0.0, 4 * math.pi, dynamic=0.0)
     assert delta == pytest.approx(4 * math.pi + math.atan2(1.0, 3.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("speed", [4.0, 12.2])
+def test_kinematic_prediction_leads_in_a_steady_turn(plant: PlantParams, speed: float) -> None:
+    # A steady left turn at ay = 6 m/s^2, yaw rate r = ay / v, heading on the reference: the
+    # kinematic MC turns each wheel toward its motion over the ground after tau,
+    # v_i + tau a (a normal to the CG velocity here), i.e. it leads the wheel's present
+    # velocity; in the rotating platform frame the velocity of a steady turn does not change,
+    # so a platform-frame prediction gives no lead and no lateral force.
+    control = load_control_params(overrides={"tilt.enabled": 0, "washout.enabled": 0,
+                                             "mc.state_source": 1})
+    ay = 6.0
+    r = ay / speed
+    tau = control.mc.prediction_horizon_s
+    cv = build_control_vector(control, plant, SETUPS["kinOLC"])
+    x = initial_state(plant, speed_m_s=speed, yaw_rate_rad_s=r)
+    assert (x[X.PSI], x[X.VEL_X], x[X.VEL_Y], x[X.YAW_RATE]) == (0.0, speed, 0.0, r)
+    cs = initial_controller_state(x, cv)
+    y = initial_outputs(x)
+    ref = np.zeros(REF.N)
+    ref[REF.AY], ref[REF.YAW_RATE], ref[REF.SPEED] = ay, r, speed
+    tp = load_plant_tire(plant).as_array()
+    u, cs_new, d = np.zeros(U.N), np.zeros(CS.N), np.zeros(D.N)
+    controller_step(cs, y, x, ref, cv, tp, u, cs_new, d, np.zeros(CONTROLLER_WORK))
+    assert d[D.AY_CMD] == ay and d[D.AX_CMD] == 0.0 and d[D.YAW_ACC_CMD] == 0.0
+    for i in range(3):
+        vx, vy = speed - r * WY[i], r * WX[i]  # the wheel's present velocity
+        expected = math.atan2(vy + tau * ay, vx)
+        print(f"v {speed} wheel {i}: steer {u[3 + i]:.6f}, velocity heading "
+              f"{math.atan2(vy, vx):.6f}, expected {expected:.6f}")
+        assert u[3 + i] == pytest.approx(expected, abs=1e-9)
+        assert u[3 + i] - math.atan2(vy, vx) > 0.5 * tau * ay / math.hypot(vx, vy)
 
 
 def _root_eq4(f_mag: float, phi: float, sgn: float = 1.0) -> float:
