@@ -306,17 +306,20 @@ def test_kinematic_steer_follows_wheel_velocity(
 
 
 @pytest.mark.parametrize("speed", [4.0, 12.2])
-def test_kinematic_prediction_leads_in_a_steady_turn(plant: PlantParams, speed: float) -> None:
-    # A steady left turn at ay = 6 m/s^2, yaw rate r = ay / v, heading on the reference: the
-    # kinematic MC turns each wheel toward its motion over the ground after tau,
-    # v_i + tau a (a normal to the CG velocity here), i.e. it leads the wheel's present
-    # velocity; in the rotating platform frame the velocity of a steady turn does not change,
-    # so a platform-frame prediction gives no lead and no lateral force.
+def test_kinematic_prediction_has_no_lead_in_a_steady_turn(
+    plant: PlantParams, speed: float
+) -> None:
+    # A steady left turn at ay = 6 m/s^2, yaw rate r = ay / v, heading on the reference. The
+    # kinematic MC predicts the wheel velocity in the rotating platform frame,
+    # dv_b/dt = a_b - omega x v_b, which a steady turn leaves unchanged: each wheel is steered
+    # exactly along its present velocity, slip angle zero, no lateral force. Open loop the
+    # kinematic MC's lateral force then comes only from the mismatch ay_cmd - r v (measured on
+    # horizontal8 kinOLC: produced/demanded normal acceleration 0.17 at 12-14 m/s, 1.6 at
+    # 2-4 m/s), the limit behind kinOLC's speed/sideslip swing (README).
     control = load_control_params(overrides={"tilt.enabled": 0, "washout.enabled": 0,
                                              "mc.state_source": 1})
     ay = 6.0
     r = ay / speed
-    tau = control.mc.prediction_horizon_s
     cv = build_control_vector(control, plant, SETUPS["kinOLC"])
     x = initial_state(plant, speed_m_s=speed, yaw_rate_rad_s=r)
     assert (x[X.PSI], x[X.VEL_X], x[X.VEL_Y], x[X.YAW_RATE]) == (0.0, speed, 0.0, r)
@@ -329,12 +332,11 @@ def test_kinematic_prediction_leads_in_a_steady_turn(plant: PlantParams, speed: 
     controller_step(cs, y, x, ref, cv, tp, u, cs_new, d, np.zeros(CONTROLLER_WORK))
     assert d[D.AY_CMD] == ay and d[D.AX_CMD] == 0.0 and d[D.YAW_ACC_CMD] == 0.0
     for i in range(3):
-        vx, vy = speed - r * WY[i], r * WX[i]  # the wheel's present velocity
-        expected = math.atan2(vy + tau * ay, vx)
+        vx, vy = speed - r * WY[i], r * WX[i]  # the wheel's present velocity (hand)
+        lead_over_ground = math.atan2(vy + control.mc.prediction_horizon_s * ay, vx)
         print(f"v {speed} wheel {i}: steer {u[3 + i]:.6f}, velocity heading "
-              f"{math.atan2(vy, vx):.6f}, expected {expected:.6f}")
-        assert u[3 + i] == pytest.approx(expected, abs=1e-9)
-        assert u[3 + i] - math.atan2(vy, vx) > 0.5 * tau * ay / math.hypot(vx, vy)
+              f"{math.atan2(vy, vx):.6f}, over-ground prediction {lead_over_ground:.6f}")
+        assert u[3 + i] == pytest.approx(math.atan2(vy, vx), abs=1e-9)
 
 
 def _root_eq4(f_mag: float, phi: float, sgn: float = 1.0) -> float:

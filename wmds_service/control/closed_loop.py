@@ -212,17 +212,14 @@ def controller_step(
         cs_new[CS.ALLOC_W + i] = weights[i]
         cs_new[CS.ALLOC_NU + i] = nu[i]
     # kinematic MC: the wheels are oriented along their predicted motion (paper §3.2, Fig. 6),
-    # the velocity over the ground the commanded accelerations give after the horizon tau,
-    # v + tau a, seen from the present platform heading (the steer angle is set now). Not the
-    # rotating-frame prediction dv_b/dt = a_b - omega x v_b: in a steady turn that is zero, so
-    # the wheels got no lead and no lateral force, and open loop the speed-dependent shortfall
-    # drove a 0.15 Hz speed/sideslip swing. The dynamic MC steers from the present velocity
-    # and provides the lateral force by its explicit slip angle instead (eq. 8).
+    # the velocity the commanded accelerations give after the horizon tau (platform frame:
+    # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and
+    # provides the lateral force by its explicit slip angle instead (eq. 8).
     tau = c[C.T_PRED] * fade if c[C.DYNAMIC] < 0.5 else 0.0
     # only the part of the acceleration normal to the path turns the velocity; the tangential
     # part would flip the predicted heading when braking at low speed
-    axv = ax_cmd
-    ayv = ay_cmd
+    axv = ax_cmd + r * vyb
+    ayv = ay_cmd - r * vxb
     if speed > 1e-9:
         ex_ = vxb / speed
         ey_ = vyb / speed
