@@ -503,18 +503,11 @@ _WASHOUT_DYNOLC = pytest.mark.xfail(
     "crawls at <= 1 m/s, and the yaw-orientation feedback is faded out below "
     "mc.low_speed_m_s = 2 m/s; final 3.2 m of the 12.1 m peak (27 %)",
 )
-_WASHOUT_KINOLC = pytest.mark.xfail(
-    strict=True,
-    reason="kinOLC: from ~8 s the base wanders at 0.3-0.5 m/s with its yaw swinging +-0.6 rad "
-    "(reference yaw 0, yaw feedback faded below 2 m/s) and wheel 2's steer demand winds up "
-    "from 1.7 to 14 rad (two full turns) in 20 s; final 6.0 m of the 12.1 m peak (50 %)",
-)
 
 
 @pytest.mark.parametrize(
     "setup",
-    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC),
-     pytest.param("kinOLC", marks=_WASHOUT_KINOLC)],
+    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC), "kinOLC"],
 )
 def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
@@ -522,8 +515,12 @@ def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> N
     result = simulate(ref, SETUPS[setup], plant, control)
     assert np.all(np.isfinite(result.states))
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
     print(f"washout {setup}: peak distance {dist.max():.3f} m at {np.argmax(dist) * 1e-3:.2f} s, "
-          f"final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%})")
+          f"final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max |steer demand| "
+          f"{steer:.2f} rad")
+    # no wind-up of the infinitely steerable wheels: less than one full turn from the start
+    assert steer < 2.0 * math.pi
     # without washout the same pulse leaves the base at 6 m/s, >150 m away after 30 s
     assert dist.max() > 5.0
     assert dist[-1] < 0.2 * dist.max()
