@@ -7,6 +7,7 @@ min-max distribution, hand-computed wheel velocities, a bracketing root finder f
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -18,10 +19,14 @@ import pytest
 from scipy.optimize import brentq, minimize
 
 from plant import _jit
+from plant import model as plant_model
 from plant.layout import U, X
 from plant.model import initial_state
 from plant.params import PlantParams, load_plant_params
 from plant.plant_tire import load_plant_tire
+from plant.tire import TireParameters, mf52_forces
+from wmds_service import simulation as simulation_module
+from wmds_service.control import params as control_params_module
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
 from wmds_service.control.closed_loop import (
     CONTROLLER_WORK,
@@ -496,18 +501,9 @@ def _pulse_reference(duration_s: float) -> ReferenceMotion:
     )
 
 
-_WASHOUT_DYNOLC = pytest.mark.xfail(
-    strict=True,
-    reason="dynOLC: x returns, but the lateral offset grows from 0.25 m (4 s) to 2.9 m (28 s): "
-    "open loop the lateral washout demand (~0.12 m/s^2) is not produced while the base "
-    "crawls at <= 1 m/s, and the yaw-orientation feedback is faded out below "
-    "mc.low_speed_m_s = 2 m/s; final 3.2 m of the 12.1 m peak (27 %)",
-)
-
-
 @pytest.mark.parametrize(
     "setup",
-    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC), "kinOLC"],
+    ["dynCLC", "kinCLC", "kinOLC"],
 )
 def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
@@ -524,6 +520,45 @@ def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> N
     # without washout the same pulse leaves the base at 6 m/s, >150 m away after 30 s
     assert dist.max() > 5.0
     assert dist[-1] < 0.2 * dist.max()
+
+
+@pytest.mark.parametrize("offsets", ["tire", "removed"])
+def test_open_loop_washout_limit_is_the_tire_offset(
+    plant: PlantParams, monkeypatch: pytest.MonkeyPatch, offsets: str
+) -> None:
+    # dynOLC cannot wash the base out sideways: the MF 5.2 tire gives a lateral force at zero
+    # slip (ply steer + conicity, PHY1/2, PVY1/2 of the .tir), 47 N per wheel at the static
+    # load, 0.12 m/s^2 on the base: as large as the lateral washout demand while the base
+    # crawls back (0.12-0.15 m/s^2). The paper's dynamic MC (eq. 2, c_alpha * alpha through
+    # the origin) does not know it and open loop nothing corrects it. With the offsets removed
+    # from the plant tire the same run returns.
+    if offsets == "removed":
+        def no_offsets(params: PlantParams) -> TireParameters:
+            return dataclasses.replace(load_plant_tire(params), PHY1=0.0, PHY2=0.0, PVY1=0.0,
+                                       PVY2=0.0)
+        for module in (plant_model, simulation_module, control_params_module):
+            monkeypatch.setattr(module, "load_plant_tire", no_offsets)
+    tire = simulation_module.load_plant_tire(plant).as_array()
+    fz = MASS_KG * G / 3.0
+    fy0 = mf52_forces(tire, fz, 0.0, 0.0, 0.0, 1.0)[1]
+    print(f"tire offsets {offsets}: Fy(alpha = 0) {fy0:.1f} N per wheel, "
+          f"{3.0 * fy0 / MASS_KG:.3f} m/s^2 on the base")
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    result = simulate(_pulse_reference(duration_s=30.0), SETUPS["dynOLC"], plant, control)
+    dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    print(f"washout dynOLC, tire offsets {offsets}: peak {dist.max():.3f} m, final "
+          f"{dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), final y "
+          f"{result.states[-1, X.POS_Y]:.3f} m")
+    assert dist.max() > 5.0
+    if offsets == "tire":
+        assert 0.1 < 3.0 * abs(fy0) / MASS_KG < 0.15
+        # measured: final 3.2 m of the 12.1 m peak (27 %), 2.9 m of it sideways
+        assert dist[-1] > 0.2 * dist.max()
+        assert abs(result.states[-1, X.POS_Y]) > 0.8 * dist[-1]
+    else:
+        assert fy0 == 0.0
+        # measured: 0.01 m (0.1 %)
+        assert dist[-1] < 0.02 * dist.max()
 
 
 # --------------------------------------------------------------------------- paper maneuvers
