@@ -502,11 +502,16 @@ def _pulse_reference(duration_s: float) -> ReferenceMotion:
 
 
 @pytest.mark.parametrize(
-    "setup",
-    ["dynCLC", "kinCLC", "kinOLC"],
+    ("setup", "overrides"),
+    [("dynCLC", {}), ("kinCLC", {}), ("kinOLC", {"mc.low_speed_m_s": 0.3})],
 )
-def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
-    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+def test_washout_returns_base_toward_origin(
+    plant: PlantParams, setup: str, overrides: dict[str, float]
+) -> None:
+    # kinOLC only with its lead (and heading hold) kept down to the crawl band: see
+    # test_kinematic_open_loop_washout_limit_is_the_faded_lead for the default
+    control = load_control_params(
+        overrides={"washout.enabled": 1, "tilt.enabled": 0, **overrides})
     ref = _pulse_reference(duration_s=30.0)
     result = simulate(ref, SETUPS[setup], plant, control)
     assert np.all(np.isfinite(result.states))
@@ -520,6 +525,31 @@ def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> N
     # without washout the same pulse leaves the base at 6 m/s, >150 m away after 30 s
     assert dist.max() > 5.0
     assert dist[-1] < 0.2 * dist.max()
+
+
+def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams) -> None:
+    # The kinematic MC has lateral and yaw authority only through its prediction lead (at
+    # speed, a wheel steered along its velocity gives no slip force). By default the lead and
+    # the heading hold fade out below mc.low_speed_m_s = 2 m/s, so an open-loop base crawling
+    # back under washout (<= 1 m/s) has neither: its yaw wanders, the wheels chase the
+    # yaw-rate part of their velocity and wind up. With the lead kept down to the crawl band
+    # the base returns (lead only: 0.9 %; with mc.low_speed_m_s = 0.3, lead and heading hold:
+    # the test above), but kinOLC is then worse on every urban scenario measured (score +12
+    # to +54 %, README), so the default stays.
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    result = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, control)
+    dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
+    psi = np.abs(result.states[:, X.PSI]).max()
+    print(f"washout kinOLC (lead faded below 2 m/s): peak {dist.max():.3f} m, final "
+          f"{dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max |steer demand| {steer:.2f} "
+          f"rad, max |yaw| {psi:.3f} rad")
+    assert dist.max() > 5.0
+    # measured: final 6.0 m of the 12.1 m peak (50 %), yaw up to 0.72 rad (reference 0),
+    # steer demand up to 15.2 rad (more than two full turns)
+    assert dist[-1] > 0.3 * dist.max()
+    assert psi > 0.3
+    assert steer > 2.0 * math.pi
 
 
 @pytest.mark.parametrize("offsets", ["tire", "removed"])

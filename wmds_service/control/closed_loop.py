@@ -215,10 +215,7 @@ def controller_step(
     # the velocity the commanded accelerations give after the horizon tau (platform frame:
     # dv_b/dt = a_b - omega x v_b). The dynamic MC steers from the present velocity and
     # provides the lateral force by its explicit slip angle instead (eq. 8).
-    # the lead is the kinematic MC's only lateral and yaw authority: it fades out at a crawl
-    # (v_stand), not below v_low (open loop a base crawling under washout then lost its
-    # heading and the wheels, chasing r x p_i, wound up by two turns)
-    tau = c[C.T_PRED] * smoothstep(speed / c[C.V_STAND]) if c[C.DYNAMIC] < 0.5 else 0.0
+    tau = c[C.T_PRED] * fade if c[C.DYNAMIC] < 0.5 else 0.0
     # only the part of the acceleration normal to the path turns the velocity; the tangential
     # part would flip the predicted heading when braking at low speed
     axv = ax_cmd + r * vyb

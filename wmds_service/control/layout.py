@@ -111,7 +111,7 @@ class C(IntEnum):
     RR_COEF = 50  # m, rolling-resistance lever R0 * QSY1 (feed-forward M = c * Fz)
     FULL_SCALE = 51  # 1: the WMDS drives the maneuver at full scale (washout off)
     V_STOP = 52  # m/s, full scale: braking fades out below this forward speed
-    V_LOW = 53  # m/s, below: yaw-orientation feedback fades, PI leaks
+    V_LOW = 53  # m/s, below: yaw-orientation feedback and prediction fade, PI leaks
     SLIP_MODEL = 54  # dynamic MC: 0 linear c_alpha (eq. 4), 1 MF 5.2 combined slip
     OBS_ACC_STD = 55  # m/s^2, observer: IMU accelerometer noise per sample
     OBS_GYRO_STD = 56  # rad/s, gyro noise per sample
