@@ -7,6 +7,7 @@ min-max distribution, hand-computed wheel velocities, a bracketing root finder f
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -18,15 +19,28 @@ import pytest
 from scipy.optimize import brentq, minimize
 
 from plant import _jit
-from plant.layout import X
+from plant import model as plant_model
+from plant.layout import U, X
+from plant.model import initial_state
 from plant.params import PlantParams, load_plant_params
+from plant.plant_tire import load_plant_tire
+from plant.tire import TireParameters, mf52_forces
+from wmds_service import simulation as simulation_module
+from wmds_service.control import params as control_params_module
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
+from wmds_service.control.closed_loop import (
+    CONTROLLER_WORK,
+    controller_step,
+    initial_controller_state,
+    initial_outputs,
+)
 from wmds_service.control.cueing import tilt_track
-from wmds_service.control.layout import D
+from wmds_service.control.layout import CS, REF, D
 from wmds_service.control.motion_control import solve_slip_angle, wheel_command
 from wmds_service.control.params import (
     SETUPS,
     ControlParams,
+    build_control_vector,
     load_control_params,
     static_loaded_radius_m,
 )
@@ -306,6 +320,40 @@ def test_kinematic_steer_follows_wheel_velocity(
     assert delta == pytest.approx(4 * math.pi + math.atan2(1.0, 3.0), abs=1e-6)
 
 
+@pytest.mark.parametrize("speed", [4.0, 12.2])
+def test_kinematic_prediction_has_no_lead_in_a_steady_turn(
+    plant: PlantParams, speed: float
+) -> None:
+    # A steady left turn at ay = 6 m/s^2, yaw rate r = ay / v, heading on the reference. The
+    # kinematic MC predicts the wheel velocity in the rotating platform frame,
+    # dv_b/dt = a_b - omega x v_b, which a steady turn leaves unchanged: each wheel is steered
+    # exactly along its present velocity, slip angle zero, no lateral force. Open loop the
+    # kinematic MC's lateral force then comes only from the mismatch ay_cmd - r v (measured on
+    # horizontal8 kinOLC: produced/demanded normal acceleration 0.17 at 12-14 m/s, 1.6 at
+    # 2-4 m/s), the limit behind kinOLC's speed/sideslip swing (README).
+    control = load_control_params(overrides={"tilt.enabled": 0, "washout.enabled": 0,
+                                             "mc.state_source": 1})
+    ay = 6.0
+    r = ay / speed
+    cv = build_control_vector(control, plant, SETUPS["kinOLC"])
+    x = initial_state(plant, speed_m_s=speed, yaw_rate_rad_s=r)
+    assert (x[X.PSI], x[X.VEL_X], x[X.VEL_Y], x[X.YAW_RATE]) == (0.0, speed, 0.0, r)
+    cs = initial_controller_state(x, cv)
+    y = initial_outputs(x)
+    ref = np.zeros(REF.N)
+    ref[REF.AY], ref[REF.YAW_RATE], ref[REF.SPEED] = ay, r, speed
+    tp = load_plant_tire(plant).as_array()
+    u, cs_new, d = np.zeros(U.N), np.zeros(CS.N), np.zeros(D.N)
+    controller_step(cs, y, x, ref, cv, tp, u, cs_new, d, np.zeros(CONTROLLER_WORK))
+    assert d[D.AY_CMD] == ay and d[D.AX_CMD] == 0.0 and d[D.YAW_ACC_CMD] == 0.0
+    for i in range(3):
+        vx, vy = speed - r * WY[i], r * WX[i]  # the wheel's present velocity (hand)
+        lead_over_ground = math.atan2(vy + control.mc.prediction_horizon_s * ay, vx)
+        print(f"v {speed} wheel {i}: steer {u[3 + i]:.6f}, velocity heading "
+              f"{math.atan2(vy, vx):.6f}, over-ground prediction {lead_over_ground:.6f}")
+        assert u[3 + i] == pytest.approx(math.atan2(vy, vx), abs=1e-9)
+
+
 def _root_eq4(f_mag: float, phi: float, sgn: float = 1.0) -> float:
     """Independent root of c alpha = sgn |F| sin(phi - alpha) (bracketed; unique since
     c > |F|; sgn = -1 for a wheel rolling backward)."""
@@ -463,37 +511,94 @@ def _pulse_reference(duration_s: float) -> ReferenceMotion:
     )
 
 
-_WASHOUT_DYNOLC = pytest.mark.xfail(
-    strict=True,
-    reason="dynOLC: x returns, but the lateral offset grows from 0.25 m (4 s) to 2.9 m (28 s): "
-    "open loop the lateral washout demand (~0.12 m/s^2) is not produced while the base "
-    "crawls at <= 1 m/s, and the yaw-orientation feedback is faded out below "
-    "mc.low_speed_m_s = 2 m/s; final 3.2 m of the 12.1 m peak (27 %)",
-)
-_WASHOUT_KINOLC = pytest.mark.xfail(
-    strict=True,
-    reason="kinOLC: from ~8 s the base wanders at 0.3-0.5 m/s with its yaw swinging +-0.6 rad "
-    "(reference yaw 0, yaw feedback faded below 2 m/s) and wheel 2's steer demand winds up "
-    "from 1.7 to 14 rad (two full turns) in 20 s; final 6.0 m of the 12.1 m peak (50 %)",
-)
-
-
 @pytest.mark.parametrize(
-    "setup",
-    ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC),
-     pytest.param("kinOLC", marks=_WASHOUT_KINOLC)],
+    ("setup", "overrides"),
+    [("dynCLC", {}), ("kinCLC", {}), ("kinOLC", {"mc.low_speed_m_s": 0.3})],
 )
-def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
-    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+def test_washout_returns_base_toward_origin(
+    plant: PlantParams, setup: str, overrides: dict[str, float]
+) -> None:
+    # kinOLC only with its lead (and heading hold) kept down to the crawl band: see
+    # test_kinematic_open_loop_washout_limit_is_the_faded_lead for the default
+    control = load_control_params(
+        overrides={"washout.enabled": 1, "tilt.enabled": 0, **overrides})
     ref = _pulse_reference(duration_s=30.0)
     result = simulate(ref, SETUPS[setup], plant, control)
     assert np.all(np.isfinite(result.states))
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
     print(f"washout {setup}: peak distance {dist.max():.3f} m at {np.argmax(dist) * 1e-3:.2f} s, "
-          f"final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%})")
+          f"final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max |steer demand| "
+          f"{steer:.2f} rad")
+    # no wind-up of the infinitely steerable wheels: less than one full turn from the start
+    assert steer < 2.0 * math.pi
     # without washout the same pulse leaves the base at 6 m/s, >150 m away after 30 s
     assert dist.max() > 5.0
     assert dist[-1] < 0.2 * dist.max()
+
+
+def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams) -> None:
+    # The kinematic MC has lateral and yaw authority only through its prediction lead (at
+    # speed, a wheel steered along its velocity gives no slip force). By default the lead and
+    # the heading hold fade out below mc.low_speed_m_s = 2 m/s, so an open-loop base crawling
+    # back under washout (<= 1 m/s) has neither: its yaw wanders, the wheels chase the
+    # yaw-rate part of their velocity and wind up. With the lead kept down to the crawl band
+    # the base returns (lead only: 0.9 %; with mc.low_speed_m_s = 0.3, lead and heading hold:
+    # the test above), but kinOLC is then worse on every urban scenario measured (score +12
+    # to +54 %, README), so the default stays.
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    result = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, control)
+    dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
+    psi = np.abs(result.states[:, X.PSI]).max()
+    print(f"washout kinOLC (lead faded below 2 m/s): peak {dist.max():.3f} m, final "
+          f"{dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max |steer demand| {steer:.2f} "
+          f"rad, max |yaw| {psi:.3f} rad")
+    assert dist.max() > 5.0
+    # measured: final 6.0 m of the 12.1 m peak (50 %), yaw up to 0.72 rad (reference 0),
+    # steer demand up to 15.2 rad (more than two full turns)
+    assert dist[-1] > 0.3 * dist.max()
+    assert psi > 0.3
+    assert steer > 2.0 * math.pi
+
+
+@pytest.mark.parametrize("offsets", ["tire", "removed"])
+def test_open_loop_washout_limit_is_the_tire_offset(
+    plant: PlantParams, monkeypatch: pytest.MonkeyPatch, offsets: str
+) -> None:
+    # dynOLC cannot wash the base out sideways: the MF 5.2 tire gives a lateral force at zero
+    # slip (ply steer + conicity, PHY1/2, PVY1/2 of the .tir), 47 N per wheel at the static
+    # load, 0.12 m/s^2 on the base: as large as the lateral washout demand while the base
+    # crawls back (0.12-0.15 m/s^2). The paper's dynamic MC (eq. 2, c_alpha * alpha through
+    # the origin) does not know it and open loop nothing corrects it. With the offsets removed
+    # from the plant tire the same run returns.
+    if offsets == "removed":
+        def no_offsets(params: PlantParams) -> TireParameters:
+            return dataclasses.replace(load_plant_tire(params), PHY1=0.0, PHY2=0.0, PVY1=0.0,
+                                       PVY2=0.0)
+        for module in (plant_model, simulation_module, control_params_module):
+            monkeypatch.setattr(module, "load_plant_tire", no_offsets)
+    tire = simulation_module.load_plant_tire(plant).as_array()
+    fz = MASS_KG * G / 3.0
+    fy0 = mf52_forces(tire, fz, 0.0, 0.0, 0.0, 1.0)[1]
+    print(f"tire offsets {offsets}: Fy(alpha = 0) {fy0:.1f} N per wheel, "
+          f"{3.0 * fy0 / MASS_KG:.3f} m/s^2 on the base")
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    result = simulate(_pulse_reference(duration_s=30.0), SETUPS["dynOLC"], plant, control)
+    dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
+    print(f"washout dynOLC, tire offsets {offsets}: peak {dist.max():.3f} m, final "
+          f"{dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), final y "
+          f"{result.states[-1, X.POS_Y]:.3f} m")
+    assert dist.max() > 5.0
+    if offsets == "tire":
+        assert 0.1 < 3.0 * abs(fy0) / MASS_KG < 0.15
+        # measured: final 3.2 m of the 12.1 m peak (27 %), 2.9 m of it sideways
+        assert dist[-1] > 0.2 * dist.max()
+        assert abs(result.states[-1, X.POS_Y]) > 0.8 * dist[-1]
+    else:
+        assert fy0 == 0.0
+        # measured: 0.01 m (0.1 %)
+        assert dist[-1] < 0.02 * dist.max()
 
 
 # --------------------------------------------------------------------------- paper maneuvers
