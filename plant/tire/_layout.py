@@ -1,12 +1,19 @@
-"""Layout of the MF 5.2 parameter vector ``p`` passed to the compiled tire kernels.
+"""Layout of the tire parameter vector ``p`` passed to the compiled tire kernels.
 
-Generated once from the list of MF 5.2 / PAC2002 coefficients and then kept by hand: every
-kernel in :mod:`plant.tire.mf52` reads ``p[PKY1]`` etc. with the plain ``int`` constants below
-(numba folds module-level ints into the compiled code). :class:`TireIndex` is the same layout as
-an ``IntEnum`` for documentation and for Python callers; ``tests/plant/test_tire.py`` checks that
+One vector for every Magic Formula version. Indices 0..144 are the MF 5.2 / PAC2002
+coefficients, generated once and then kept by hand; the MF-Tyre 6.1 / 6.2 additions (pressure
+terms, camber-stiffness scalings, structural stiffnesses) are appended after them, so the MF 5.2
+indices, and every kernel of :mod:`plant.tire.mf52`, are unchanged. ``p[FITTYP]`` is the version
+field (6 / 21: MF 5.2, 61 / 62: MF 6.1 / 6.2) that :func:`plant.tire.tire_forces` dispatches on;
+``p[ALPHA_STAR]`` switches MFeval's alpha-star definition on (MF 6.x only).
+
+Every kernel reads ``p[PKY1]`` etc. with the plain ``int`` constants below (numba folds
+module-level ints into the compiled code). :class:`TireIndex` is the same layout as an
+``IntEnum`` for documentation and for Python callers; ``tests/plant/test_tire.py`` checks that
 the two agree and that :meth:`plant.tire.TireParameters.as_array` fills the vector in this order.
 
-The names are the ``.tir`` keys. ``SECTIONS`` maps each to the ADAMS section it is written in.
+The names are the ``.tir`` keys (``ALPHA_STAR`` is an evaluation option, not a key).
+``SECTIONS`` maps each to the ADAMS section it is written in.
 """
 
 from __future__ import annotations
@@ -175,7 +182,65 @@ SSZ4: Final = 142
 QTZ1: Final = 143
 MBELT: Final = 144
 
-N_PARAMETERS: Final = 145
+# --- MF-Tyre 6.1 / 6.2 additions (appended: the MF 5.2 indices above never move) ------
+# FITTYP: the version field (6 / 21: MF 5.2, 61: MF 6.1, 62: MF 6.2);
+# ALPHA_STAR: 1.0 for MFeval's alpha-star definition (useMode x2x), else 0.0
+# [MODEL]
+FITTYP: Final = 145
+ALPHA_STAR: Final = 146
+# [OPERATING_CONDITIONS]
+INFLPRES: Final = 147
+NOMPRES: Final = 148
+# [INFLATION_PRESSURE_RANGE]
+PRESMIN: Final = 149
+PRESMAX: Final = 150
+# [VERTICAL]
+PFZ1: Final = 151
+# [STRUCTURAL]
+LONGITUDINAL_STIFFNESS: Final = 152
+LATERAL_STIFFNESS: Final = 153
+PCFX1: Final = 154
+PCFX2: Final = 155
+PCFX3: Final = 156
+PCFY1: Final = 157
+PCFY2: Final = 158
+PCFY3: Final = 159
+# [SCALING_COEFFICIENTS]
+LKYC: Final = 160
+LKZC: Final = 161
+# [LONGITUDINAL_COEFFICIENTS]
+PPX1: Final = 162
+PPX2: Final = 163
+PPX3: Final = 164
+PPX4: Final = 165
+RBX3: Final = 166
+# [LATERAL_COEFFICIENTS]
+PEY5: Final = 167
+PKY4: Final = 168
+PKY5: Final = 169
+PKY6: Final = 170
+PKY7: Final = 171
+PPY1: Final = 172
+PPY2: Final = 173
+PPY3: Final = 174
+PPY4: Final = 175
+PPY5: Final = 176
+RBY4: Final = 177
+# [ROLLING_COEFFICIENTS]
+QSY5: Final = 178
+QSY6: Final = 179
+QSY7: Final = 180
+QSY8: Final = 181
+# [ALIGNING_COEFFICIENTS]
+QDZ10: Final = 182
+QDZ11: Final = 183
+PPZ1: Final = 184
+PPZ2: Final = 185
+
+#: Length of the MF 5.2 part of ``p`` (indices 0..144).
+N_MF52_PARAMETERS: Final = 145
+
+N_PARAMETERS: Final = 186
 
 
 class TireIndex(IntEnum):
@@ -339,6 +404,48 @@ class TireIndex(IntEnum):
     SSZ4 = SSZ4
     QTZ1 = QTZ1
     MBELT = MBELT
+    # MF-Tyre 6.1 / 6.2 additions
+    FITTYP = FITTYP
+    ALPHA_STAR = ALPHA_STAR
+    INFLPRES = INFLPRES
+    NOMPRES = NOMPRES
+    PRESMIN = PRESMIN
+    PRESMAX = PRESMAX
+    PFZ1 = PFZ1
+    LONGITUDINAL_STIFFNESS = LONGITUDINAL_STIFFNESS
+    LATERAL_STIFFNESS = LATERAL_STIFFNESS
+    PCFX1 = PCFX1
+    PCFX2 = PCFX2
+    PCFX3 = PCFX3
+    PCFY1 = PCFY1
+    PCFY2 = PCFY2
+    PCFY3 = PCFY3
+    LKYC = LKYC
+    LKZC = LKZC
+    PPX1 = PPX1
+    PPX2 = PPX2
+    PPX3 = PPX3
+    PPX4 = PPX4
+    RBX3 = RBX3
+    PEY5 = PEY5
+    PKY4 = PKY4
+    PKY5 = PKY5
+    PKY6 = PKY6
+    PKY7 = PKY7
+    PPY1 = PPY1
+    PPY2 = PPY2
+    PPY3 = PPY3
+    PPY4 = PPY4
+    PPY5 = PPY5
+    RBY4 = RBY4
+    QSY5 = QSY5
+    QSY6 = QSY6
+    QSY7 = QSY7
+    QSY8 = QSY8
+    QDZ10 = QDZ10
+    QDZ11 = QDZ11
+    PPZ1 = PPZ1
+    PPZ2 = PPZ2
 
 
 #: ADAMS ``.tir`` section of each parameter (the reader accepts a key in any section).
@@ -489,5 +596,46 @@ SECTIONS: Final = MappingProxyType(
         "SSZ4": "ALIGNING_COEFFICIENTS",
         "QTZ1": "ALIGNING_COEFFICIENTS",
         "MBELT": "ALIGNING_COEFFICIENTS",
+        "FITTYP": "MODEL",
+        "ALPHA_STAR": "MODEL",
+        "INFLPRES": "OPERATING_CONDITIONS",
+        "NOMPRES": "OPERATING_CONDITIONS",
+        "PRESMIN": "INFLATION_PRESSURE_RANGE",
+        "PRESMAX": "INFLATION_PRESSURE_RANGE",
+        "PFZ1": "VERTICAL",
+        "LONGITUDINAL_STIFFNESS": "STRUCTURAL",
+        "LATERAL_STIFFNESS": "STRUCTURAL",
+        "PCFX1": "STRUCTURAL",
+        "PCFX2": "STRUCTURAL",
+        "PCFX3": "STRUCTURAL",
+        "PCFY1": "STRUCTURAL",
+        "PCFY2": "STRUCTURAL",
+        "PCFY3": "STRUCTURAL",
+        "LKYC": "SCALING_COEFFICIENTS",
+        "LKZC": "SCALING_COEFFICIENTS",
+        "PPX1": "LONGITUDINAL_COEFFICIENTS",
+        "PPX2": "LONGITUDINAL_COEFFICIENTS",
+        "PPX3": "LONGITUDINAL_COEFFICIENTS",
+        "PPX4": "LONGITUDINAL_COEFFICIENTS",
+        "RBX3": "LONGITUDINAL_COEFFICIENTS",
+        "PEY5": "LATERAL_COEFFICIENTS",
+        "PKY4": "LATERAL_COEFFICIENTS",
+        "PKY5": "LATERAL_COEFFICIENTS",
+        "PKY6": "LATERAL_COEFFICIENTS",
+        "PKY7": "LATERAL_COEFFICIENTS",
+        "PPY1": "LATERAL_COEFFICIENTS",
+        "PPY2": "LATERAL_COEFFICIENTS",
+        "PPY3": "LATERAL_COEFFICIENTS",
+        "PPY4": "LATERAL_COEFFICIENTS",
+        "PPY5": "LATERAL_COEFFICIENTS",
+        "RBY4": "LATERAL_COEFFICIENTS",
+        "QSY5": "ROLLING_COEFFICIENTS",
+        "QSY6": "ROLLING_COEFFICIENTS",
+        "QSY7": "ROLLING_COEFFICIENTS",
+        "QSY8": "ROLLING_COEFFICIENTS",
+        "QDZ10": "ALIGNING_COEFFICIENTS",
+        "QDZ11": "ALIGNING_COEFFICIENTS",
+        "PPZ1": "ALIGNING_COEFFICIENTS",
+        "PPZ2": "ALIGNING_COEFFICIENTS",
     }
 )

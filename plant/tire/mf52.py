@@ -174,7 +174,6 @@ from plant.tire._layout import (
     UNLOADED_RADIUS,
     VXLOW,
 )
-from plant.tire.parameters import TireParameters
 
 #: Small number keeping denominators away from zero, as MFeval's epsilon (Pacejka 2006 p. 177).
 EPSILON = 1e-6
@@ -535,89 +534,3 @@ def rolling_resistance_moment(p: npt.NDArray[np.float64], fz: float, fx: float, 
     )
     sign_smooth = smooth_sign(vx / ROLLING_RESISTANCE_SIGN_SPEED_M_S)
     return -p[UNLOADED_RADIUS] * fz * coefficient * p[LMY] * sign_smooth
-
-
-@kernel
-def _forces_loop(
-    p: npt.NDArray[np.float64],
-    fz: npt.NDArray[np.float64],
-    kappa: npt.NDArray[np.float64],
-    alpha: npt.NDArray[np.float64],
-    gamma: npt.NDArray[np.float64],
-    vx: npt.NDArray[np.float64],
-    out: npt.NDArray[np.float64],
-) -> None:
-    for i in range(fz.shape[0]):
-        fx, fy, mz = mf52_forces(p, fz[i], kappa[i], alpha[i], gamma[i], vx[i])
-        out[0, i] = fx
-        out[1, i] = fy
-        out[2, i] = mz
-
-
-def _flat(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-
-
-def steady_state_forces(
-    tire: TireParameters,
-    fz: npt.ArrayLike,
-    kappa: npt.ArrayLike,
-    alpha: npt.ArrayLike,
-    gamma: npt.ArrayLike,
-    vx: npt.ArrayLike,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Steady-state MF 5.2 forces and moment, vectorised over broadcastable inputs.
-
-    Evaluates :func:`mf52_forces` (the single implementation) at every element of
-    ``np.broadcast_arrays(fz, kappa, alpha, gamma, vx)``.
-
-    Parameters
-    ----------
-    tire : TireParameters
-        Tire coefficients.
-    fz : array_like
-        Vertical load (N).
-    kappa : array_like
-        Longitudinal slip ``-Vsx/|Vx|`` (-).
-    alpha : array_like
-        Slip angle (rad).
-    gamma : array_like
-        Inclination angle (rad).
-    vx : array_like
-        Longitudinal wheel-centre speed (m/s).
-
-    Returns
-    -------
-    fx, fy, mz : numpy.ndarray
-        float64 arrays of the broadcast shape: longitudinal force (N), lateral force (N),
-        self-aligning moment (N m), ISO-W. Scalar inputs give 0-d arrays (``float(fx)``).
-    """
-    inputs = (fz, kappa, alpha, gamma, vx)
-    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in inputs))
-    shape = arrays[0].shape
-    flat = [_flat(a) for a in arrays]
-    out = np.empty((3, flat[0].shape[0]), dtype=np.float64)
-    _forces_loop(tire.as_array(), flat[0], flat[1], flat[2], flat[3], flat[4], out)
-    return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
-
-
-def cornering_stiffness(tire: TireParameters, fz: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Cornering stiffness magnitude |Kya| at zero camber, eq. (4.E25).
-
-    Parameters
-    ----------
-    tire : TireParameters
-        Tire coefficients (LKY and LFZO included).
-    fz : array_like
-        Vertical load (N), saturated to [FZMIN, FZMAX] like the force kernel.
-
-    Returns
-    -------
-    numpy.ndarray
-        |dFy0/dalpha_y| at alpha_y = 0 (N/rad), float64, shape of ``fz`` (0-d for a scalar).
-    """
-    p = tire.as_array()
-    fz_arr = np.asarray(fz, dtype=np.float64)
-    flat = _flat(fz_arr)
-    out = np.array([mf52_cornering_stiffness(p, float(f)) for f in flat], dtype=np.float64)
-    return out.reshape(fz_arr.shape)
