@@ -48,6 +48,7 @@ import os
 import re
 import warnings
 from pathlib import Path
+from typing import Any
 
 from plant.tire._layout import SECTIONS
 from plant.tire.parameters import (
@@ -279,11 +280,12 @@ def read_tir(path: str | os.PathLike[str], *, strict: bool = True) -> TireParame
             raise TirFormatError(
                 name, None, key, f"required key is missing ({VERSION_NAMES[fittyp]} needs it)"
             )
+    kwargs: dict[str, Any] = dict(values)
     try:
-        return TireParameters(FITTYP=fittyp, source=name, extras=tuple(extras), **values)
+        return TireParameters(FITTYP=fittyp, source=name, extras=tuple(extras), **kwargs)
     except TireParameterError as error:
-        line = lines_of.get(error.key) if error.key is not None else None
-        raise TirFormatError(name, line, error.key, str(error)) from error
+        line_of_key = lines_of.get(error.key) if error.key is not None else None
+        raise TirFormatError(name, line_of_key, error.key, str(error)) from error
 
 
 def _fittyp(name: str, number: int, value: str) -> int:

@@ -26,16 +26,16 @@ from plant.tire import (
     with_scaling,
 )
 
-SHARED_TIRES = Path(__file__).resolve().parents[2] / ".." / "shared" / "tires"
-MF52_FILE = SHARED_TIRES / "MagicFormula52_Parameters.tir"
-MF52_REFERENCE = SHARED_TIRES / "mf52_reference.csv"
-GENERIC_FILE = SHARED_TIRES / "Generic_Pac02Tire.tir"
+DATA = Path(__file__).resolve().parents[1] / "data"
+MF52_FILE = DATA / "MagicFormula52_Parameters.tir"
+MF52_REFERENCE = DATA / "mf52_reference.csv"
+GENERIC_FILE = DATA / "Generic_Pac02Tire.tir"
 
-needs_shared = pytest.mark.skipif(
-    not SHARED_TIRES.is_dir(),
-    reason=f"shared tire validation data not found at {SHARED_TIRES.resolve()} "
-    "(MFeval reference values live outside the repository)",
-)
+#: Worst deviation from MFeval over the 441 rows of mf52_reference.csv, relative to
+#: max(|value|, 1 N or N m), measured (plain Python and numba alike) on 2026-12-17: 5.73e-15
+#: (Mz; Fx 4.69e-15, Fy 4.56e-15). The bound asserted is twice that.
+MF52_MEASURED_WORST = 5.73e-15
+MF52_BOUND = 2.0 * MF52_MEASURED_WORST
 
 #: paper Table 1
 PAPER_CORNERING_STIFFNESS_N_RAD = 67_000.0
@@ -55,7 +55,6 @@ def _read_reference(path: Path) -> tuple[list[str], list[str], np.ndarray]:
 
 
 # --------------------------------------------------------------------------- MFeval reference
-@needs_shared
 def test_matches_mfeval_reference_on_every_row() -> None:
     header, names, data = _read_reference(MF52_REFERENCE)
     assert any("useMode = 111" in line for line in header), "reference is not useMode 111"
@@ -77,10 +76,9 @@ def test_matches_mfeval_reference_on_every_row() -> None:
         f"(abs {dev:.3e}) at Fz, kappa, alpha, gamma, Vx = {data[row, :5].tolist()}"
     )
     print(summary)
-    assert rel <= 1e-6, summary
+    assert rel <= MF52_BOUND, summary
 
 
-@needs_shared
 def test_mfeval_reference_covers_combined_slip_and_camber() -> None:
     # guards against a reference file that would not exercise the combined/camber equations
     _, _, data = _read_reference(MF52_REFERENCE)
@@ -88,7 +86,6 @@ def test_mfeval_reference_covers_combined_slip_and_camber() -> None:
 
 
 # --------------------------------------------------------------------------- other PAC2002 file
-@needs_shared
 @pytest.mark.parametrize("fz", [2_000.0, 10_000.0, 20_000.0, 35_000.0])
 def test_generic_pac2002_file_gives_sane_forces(fz: float) -> None:
     tire = read_tir(GENERIC_FILE)
@@ -331,13 +328,18 @@ def test_low_speed_reduction_follows_vxlow(wmds: TireParameters) -> None:
 def test_parameter_vector_layout(wmds: TireParameters) -> None:
     p = wmds.as_array()
     assert p.dtype == np.float64 and p.shape == (N_PARAMETERS,) == (len(TireIndex),)
+    field_of = {"ALPHA_STAR": "alpha_star"}
     for name, index in TireIndex.__members__.items():
         assert getattr(_layout, name) == int(index)  # plain int constants match the enum
         assert type(getattr(_layout, name)) is int
-        assert p[index] == getattr(wmds, name)
-    other = {"FITTYP", "source", "extras"}
+        assert p[index] == getattr(wmds, field_of.get(name, name))
+    other = {"source", "extras"}
     coefficient_fields = {f.name for f in dataclasses.fields(TireParameters)} - other
-    assert coefficient_fields == set(TireIndex.__members__)
+    assert coefficient_fields == {field_of.get(name, name) for name in TireIndex.__members__}
+    # MF 5.2 keeps its indices 0..144; MF 6.x terms and the version field come after them
+    assert sorted(int(i) for i in TireIndex) == list(range(N_PARAMETERS))
+    assert _layout.N_MF52_PARAMETERS == 145 == TireIndex.MBELT + 1 == TireIndex.FITTYP
+    assert p[TireIndex.FITTYP] == 6.0
 
 
 def test_parameters_are_immutable_and_validated(wmds: TireParameters) -> None:
@@ -347,8 +349,12 @@ def test_parameters_are_immutable_and_validated(wmds: TireParameters) -> None:
         dataclasses.replace(wmds, FNOMIN=0.0)
     with pytest.raises(ValueError, match="FZMIN"):
         dataclasses.replace(wmds, FZMIN=5000.0, FZMAX=1000.0)
-    with pytest.raises(ValueError, match="FITTYP"):
-        dataclasses.replace(wmds, FITTYP=61)
+    with pytest.raises(ValueError, match="FITTYP 7 is not supported"):
+        dataclasses.replace(wmds, FITTYP=7)
+    with pytest.raises(ValueError, match="NOMPRES must be positive"):
+        dataclasses.replace(wmds, FITTYP=61)  # an MF 5.2 set has no pressures
+    with pytest.raises(ValueError, match="alpha_star is an MF 6.x option"):
+        dataclasses.replace(wmds, alpha_star=True)
     assert hash(wmds) == hash(read_tir(WMDS_TIRE_FILE))
 
 

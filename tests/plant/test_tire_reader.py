@@ -11,7 +11,7 @@ import pytest
 
 from plant.tire import WMDS_TIRE_FILE, TireParameters, TirFormatError, TirWarning, read_tir
 
-SHARED_TIRES = Path(__file__).resolve().parents[2] / ".." / "shared" / "tires"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 BASE_TEXT = WMDS_TIRE_FILE.read_text()
 
@@ -56,10 +56,9 @@ def test_crlf_lf_and_cr_line_endings_give_identical_parameters(tmp_path: Path) -
     assert lf.source.endswith("lf.tir") and crlf.source.endswith("crlf.tir")
 
 
-@pytest.mark.skipif(not SHARED_TIRES.is_dir(), reason=f"no shared tire data at {SHARED_TIRES}")
 def test_reads_shared_crlf_files() -> None:
-    mf52 = read_tir(SHARED_TIRES / "MagicFormula52_Parameters.tir")
-    assert b"\r\n" in (SHARED_TIRES / "MagicFormula52_Parameters.tir").read_bytes()
+    mf52 = read_tir(DATA / "MagicFormula52_Parameters.tir")
+    assert b"\r\n" in (DATA / "MagicFormula52_Parameters.tir").read_bytes()
     assert (mf52.FNOMIN, mf52.UNLOADED_RADIUS, mf52.PKY1, mf52.QDZ6) == (
         9416.6,
         0.4,
@@ -67,7 +66,7 @@ def test_reads_shared_crlf_files() -> None:
         -0.0012362,
     )
     assert mf52.PHX2 == -0.0011733  # value followed by a trailing '$' comment
-    generic = read_tir(SHARED_TIRES / "Generic_Pac02Tire.tir")  # '!' comment lines, tabs
+    generic = read_tir(DATA / "Generic_Pac02Tire.tir")  # '!' comment lines, tabs
     assert generic.VERTICAL_STIFFNESS == 1e6 and generic.PTY2 == 2.5
     # keys MF 5.2 does not use are kept verbatim, not lost
     extras = dict(generic.extras)
@@ -129,11 +128,14 @@ def test_non_numeric_value_names_file_line_and_key(tmp_path: Path) -> None:
         read_tir(_write(tmp_path, text))
 
 
-@pytest.mark.parametrize("fittyp", ["61", "62", "5", "6.5", "'6'"])
+@pytest.mark.parametrize("fittyp", ["5", "6.5", "'6'", "60", "63", "7"])
 def test_unknown_fittyp_is_rejected(tmp_path: Path, fittyp: str) -> None:
     text, line = _replace_line(BASE_TEXT, "FITTYP", f"FITTYP = {fittyp}")
     path = _write(tmp_path, text)
     with pytest.raises(TirFormatError, match=rf"{re.escape(str(path))}, line {line}, key FITTYP"):
+        read_tir(path)
+    # the message lists the valid choices
+    with pytest.raises(TirFormatError, match=r"6 \(MF 5.2 / PAC2002\).*61 \(MF-Tyre 6.1\)"):
         read_tir(path)
 
 
@@ -188,7 +190,9 @@ def test_malformed_section_header(tmp_path: Path) -> None:
 
 
 def test_invalid_values_are_reported_with_the_file(tmp_path: Path) -> None:
-    text, _ = _replace_line(BASE_TEXT, "FZMIN", "FZMIN = 20000.0")
+    text, line = _replace_line(BASE_TEXT, "FZMIN", "FZMIN = 20000.0")
     path = _write(tmp_path, text)
-    with pytest.raises(TirFormatError, match=rf"{re.escape(str(path))}: FZMIN > FZMAX"):
+    with pytest.raises(
+        TirFormatError, match=rf"{re.escape(str(path))}, line {line}, key FZMIN: FZMIN > FZMAX"
+    ):
         read_tir(path)
