@@ -22,6 +22,7 @@ from pathlib import Path
 from plant.tire._layout import N_PARAMETERS, TireIndex
 from plant.tire.evaluate import (
     cornering_stiffness,
+    rolling_resistance_lever_m,
     steady_state_forces,
     tire_cornering_stiffness,
     tire_forces,
@@ -74,6 +75,7 @@ __all__ = [
     "mf6x_rolling_resistance_moment",
     "read_tir",
     "relaxation_lengths",
+    "rolling_resistance_lever_m",
     "rolling_resistance_moment",
     "steady_state_forces",
     "tire_cornering_stiffness",

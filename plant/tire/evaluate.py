@@ -215,3 +215,38 @@ def cornering_stiffness(tire: TireParameters, fz: npt.ArrayLike) -> npt.NDArray[
     flat = _flat(fz_arr)
     out = np.array([tire_cornering_stiffness(p, float(f)) for f in flat], dtype=np.float64)
     return out.reshape(fz_arr.shape)
+
+
+def rolling_resistance_lever_m(tire: TireParameters, fz: float) -> float:
+    """Rolling-resistance lever ``-My / Fz`` (m) of slow forward rolling at load ``fz``, no Fx.
+
+    The constant of a feed-forward ``M = lever Fz``: MF 5.2 ``R0 QSY1`` (independent of the
+    load); MF 6.x ``R0 QSY1 (Fz0/Fz) (Fz/Fz0)^QSY7 (p/NOMPRES)^QSY8`` from (A48), which depends
+    on the load through QSY7, hence evaluated at the load the feed-forward is used around
+    (e.g. the static wheel load).
+
+    Parameters
+    ----------
+    tire : TireParameters
+        Tire coefficients.
+    fz : float
+        Vertical load (N), > 0.
+
+    Returns
+    -------
+    float
+        Lever arm (m).
+
+    Raises
+    ------
+    ValueError
+        If ``fz`` is not positive and finite.
+    """
+    if not (0.0 < fz < np.inf):
+        raise ValueError(f"fz must be positive and finite (N), got {fz!r}")
+    if not tire.is_mf6x:
+        return float(tire.unloaded_radius_m * tire.QSY1)
+    fz0 = tire.FNOMIN
+    pressure = min(max(tire.INFLPRES, tire.PRESMIN), tire.PRESMAX)
+    load_pressure = (fz / fz0) ** tire.QSY7 * (pressure / tire.NOMPRES) ** tire.QSY8
+    return float(tire.UNLOADED_RADIUS * tire.QSY1 * tire.LMY * (fz0 / fz) * load_pressure)

@@ -20,8 +20,10 @@ from plant.tire import (
     mf6x_relaxation_lengths,
     mf6x_rolling_resistance_moment,
     read_tir,
+    rolling_resistance_lever_m,
     steady_state_forces,
     tire_forces,
+    tire_rolling_resistance_moment,
     with_inflation_pressure,
 )
 
@@ -277,6 +279,13 @@ def test_relaxation_lengths_and_rolling_resistance(
         expected = -tire.UNLOADED_RADIUS * fz0 * coefficient * pressure_factor * math.tanh(100.0)
         my = mf6x_rolling_resistance_moment(tire.as_array(), fz0, 0.0, 10.0)
         assert my == pytest.approx(expected, rel=1e-14)
+    # the feed-forward lever -My/Fz: equal to the kernel's at slow rolling (speed terms -> 0)
+    for tire in (mf61, mf61_220, read_tir(DATA / "MagicFormula52_Parameters.tir")):
+        p = tire.as_array()
+        for fz in (2000.0, 3924.0, 8000.0):
+            slow = tire_rolling_resistance_moment(p, fz, 0.0, 1e-6 * tire.LONGVL)
+            slow /= math.tanh(1e-6 * tire.LONGVL / 0.1)
+            assert rolling_resistance_lever_m(tire, fz) == pytest.approx(-slow / fz, rel=1e-6)
     # zero load: still a positive relaxation length (numerical floor), no moment
     assert min(mf6x_relaxation_lengths(mf61.as_array(), 0.0)) > 0.0
     assert mf6x_rolling_resistance_moment(mf61.as_array(), 0.0, 0.0, 10.0) == 0.0
