@@ -14,8 +14,10 @@ conventions of MFeval 4.0 (M. Furlan) run with ``useMode = 111``:
   moment Mzr are multiplied by the raised cosine ``1 - 0.5 (1 + cos(pi vx / VXLOW))`` (0 at
   standstill), and while ``|vx| + |tan(alpha) vx| < VXLOW`` alpha is scaled linearly toward 0.
 
-Checked against MFeval 4.0 on every row of ``shared/tires/mf52_reference.csv`` (Vx = 10 m/s,
-Fz 2..9.4 kN, combined slip, camber 0 and 0.05 rad): agreement to 1e-14. Where the reference
+Checked against MFeval 4.0 on every row of ``tests/data/mf52_reference.csv`` (Vx = 10 m/s,
+Fz 2..9.4 kN, combined slip, camber 0 and 0.05 rad): worst deviation 5.7e-15 relative to
+max(|value|, 1). MF-Tyre 6.1 / 6.2 files are evaluated by :mod:`plant.tire.mf6x`; the vectorised
+evaluators and the version dispatch are in :mod:`plant.tire.evaluate`. Where the reference
 does not pin MFeval's behaviour down, this module does the following (documented guesses):
 
 * Fz below FZMIN is saturated to FZMIN (limit checks on); ``fz <= 0`` means no contact and
