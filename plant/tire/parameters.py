@@ -34,7 +34,7 @@ import numpy.typing as npt
 
 from plant.tire._layout import N_MF52_PARAMETERS, N_PARAMETERS, SECTIONS, TireIndex
 
-#: Names of the MF 5.2 scaling factors (the ``[SCALING_COEFFICIENTS]`` section).
+#: Names of the scaling factors (the ``[SCALING_COEFFICIENTS]`` section; LKYC, LKZC: MF 6.x).
 SCALING_NAMES: tuple[str, ...] = tuple(
     name for name, section in SECTIONS.items() if section == "SCALING_COEFFICIENTS"
 )
@@ -534,11 +534,11 @@ def with_inflation_pressure(tire: TireParameters, pressure_pa: float) -> TirePar
 
 
 def with_scaling(tire: TireParameters, **factors: float) -> TireParameters:
-    """Return a copy of ``tire`` with MF 5.2 scaling factors multiplied.
+    """Return a copy of ``tire`` with scaling factors multiplied.
 
     Each factor multiplies the file's value (``LKY=0.6`` on a file with ``LKY = 1`` gives
     ``LKY = 0.6``; on a file with ``LKY = 0.5`` it gives 0.3), so the named quantity is always
-    scaled by the given number relative to ``tire``. MF 5.2 uses a factor everywhere the
+    scaled by the given number relative to ``tire``. MF 5.2 and 6.x use a factor everywhere the
     quantity appears: ``LKY`` scales the cornering stiffness Kya (4.E25) and with it the trail
     and residual-torque slopes Bt and Br; ``LMUX``/``LMUY`` scale the friction coefficients.
 
@@ -557,12 +557,12 @@ def with_scaling(tire: TireParameters, **factors: float) -> TireParameters:
     Raises
     ------
     ValueError
-        If a name is not an MF 5.2 scaling factor or a multiplier is not finite.
+        If a name is not a scaling factor or a multiplier is not finite.
     """
     unknown = sorted(set(factors) - set(SCALING_NAMES))
     if unknown:
         raise ValueError(
-            f"not MF 5.2 scaling factors: {', '.join(unknown)}; known: {', '.join(SCALING_NAMES)}"
+            f"not scaling factors: {', '.join(unknown)}; known: {', '.join(SCALING_NAMES)}"
         )
     changes: dict[str, Any] = {}
     for name, factor in factors.items():

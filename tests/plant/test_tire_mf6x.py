@@ -356,3 +356,20 @@ def test_mf52_file_keeps_its_pressure_keys_unused(tmp_path: Path) -> None:
     assert tire.FITTYP == 6 and tire.INFLPRES == 0.0
     assert dict(tire.extras)["OPERATING_CONDITIONS.INFLPRES"] == "2e5"
     np.testing.assert_array_equal(tire.as_array(), read_tir(WMDS_TIRE_FILE).as_array())
+
+
+def test_plant_scalings_act_on_mf6x(mf61: TireParameters) -> None:
+    # plant.plant_tire scales LKY (tire.cornering_stiffness_scale) and LMUX, LMUY
+    # (tire.friction_scale): both must act on an MF 6.x tire as on MF 5.2
+    from plant.tire import with_scaling
+
+    fz = np.array([2000.0, 3922.66, 8000.0])
+    soft = with_scaling(mf61, LKY=0.6)
+    np.testing.assert_allclose(cornering_stiffness(soft, fz), 0.6 * cornering_stiffness(mf61, fz),
+                               rtol=1e-14)  # fmt: skip
+    slippery = with_scaling(mf61, LMUX=0.5, LMUY=0.5)
+    kappa = np.linspace(0.0, 0.5, 50_001)  # fine: the peak moves to smaller slip
+    peak = steady_state_forces(mf61, 4000.0, kappa, 0.0, 0.0, 10.0)[0].max()
+    assert steady_state_forces(slippery, 4000.0, kappa, 0.0, 0.0, 10.0)[0].max() == pytest.approx(
+        0.5 * peak, rel=1e-6
+    )
