@@ -14,8 +14,10 @@ conventions of MFeval 4.0 (M. Furlan) run with ``useMode = 111``:
   moment Mzr are multiplied by the raised cosine ``1 - 0.5 (1 + cos(pi vx / VXLOW))`` (0 at
   standstill), and while ``|vx| + |tan(alpha) vx| < VXLOW`` alpha is scaled linearly toward 0.
 
-Checked against MFeval 4.0 on every row of ``shared/tires/mf52_reference.csv`` (Vx = 10 m/s,
-Fz 2..9.4 kN, combined slip, camber 0 and 0.05 rad): agreement to 1e-14. Where the reference
+Checked against MFeval 4.0 on every row of ``tests/data/mf52_reference.csv`` (Vx = 10 m/s,
+Fz 2..9.4 kN, combined slip, camber 0 and 0.05 rad): worst deviation 5.7e-15 relative to
+max(|value|, 1). MF-Tyre 6.1 / 6.2 files are evaluated by :mod:`plant.tire.mf6x`; the vectorised
+evaluators and the version dispatch are in :mod:`plant.tire.evaluate`. Where the reference
 does not pin MFeval's behaviour down, this module does the following (documented guesses):
 
 * Fz below FZMIN is saturated to FZMIN (limit checks on); ``fz <= 0`` means no contact and
@@ -174,7 +176,6 @@ from plant.tire._layout import (
     UNLOADED_RADIUS,
     VXLOW,
 )
-from plant.tire.parameters import TireParameters
 
 #: Small number keeping denominators away from zero, as MFeval's epsilon (Pacejka 2006 p. 177).
 EPSILON = 1e-6
@@ -535,89 +536,3 @@ def rolling_resistance_moment(p: npt.NDArray[np.float64], fz: float, fx: float, 
     )
     sign_smooth = smooth_sign(vx / ROLLING_RESISTANCE_SIGN_SPEED_M_S)
     return -p[UNLOADED_RADIUS] * fz * coefficient * p[LMY] * sign_smooth
-
-
-@kernel
-def _forces_loop(
-    p: npt.NDArray[np.float64],
-    fz: npt.NDArray[np.float64],
-    kappa: npt.NDArray[np.float64],
-    alpha: npt.NDArray[np.float64],
-    gamma: npt.NDArray[np.float64],
-    vx: npt.NDArray[np.float64],
-    out: npt.NDArray[np.float64],
-) -> None:
-    for i in range(fz.shape[0]):
-        fx, fy, mz = mf52_forces(p, fz[i], kappa[i], alpha[i], gamma[i], vx[i])
-        out[0, i] = fx
-        out[1, i] = fy
-        out[2, i] = mz
-
-
-def _flat(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
-
-
-def steady_state_forces(
-    tire: TireParameters,
-    fz: npt.ArrayLike,
-    kappa: npt.ArrayLike,
-    alpha: npt.ArrayLike,
-    gamma: npt.ArrayLike,
-    vx: npt.ArrayLike,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Steady-state MF 5.2 forces and moment, vectorised over broadcastable inputs.
-
-    Evaluates :func:`mf52_forces` (the single implementation) at every element of
-    ``np.broadcast_arrays(fz, kappa, alpha, gamma, vx)``.
-
-    Parameters
-    ----------
-    tire : TireParameters
-        Tire coefficients.
-    fz : array_like
-        Vertical load (N).
-    kappa : array_like
-        Longitudinal slip ``-Vsx/|Vx|`` (-).
-    alpha : array_like
-        Slip angle (rad).
-    gamma : array_like
-        Inclination angle (rad).
-    vx : array_like
-        Longitudinal wheel-centre speed (m/s).
-
-    Returns
-    -------
-    fx, fy, mz : numpy.ndarray
-        float64 arrays of the broadcast shape: longitudinal force (N), lateral force (N),
-        self-aligning moment (N m), ISO-W. Scalar inputs give 0-d arrays (``float(fx)``).
-    """
-    inputs = (fz, kappa, alpha, gamma, vx)
-    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in inputs))
-    shape = arrays[0].shape
-    flat = [_flat(a) for a in arrays]
-    out = np.empty((3, flat[0].shape[0]), dtype=np.float64)
-    _forces_loop(tire.as_array(), flat[0], flat[1], flat[2], flat[3], flat[4], out)
-    return out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape)
-
-
-def cornering_stiffness(tire: TireParameters, fz: npt.ArrayLike) -> npt.NDArray[np.float64]:
-    """Cornering stiffness magnitude |Kya| at zero camber, eq. (4.E25).
-
-    Parameters
-    ----------
-    tire : TireParameters
-        Tire coefficients (LKY and LFZO included).
-    fz : array_like
-        Vertical load (N), saturated to [FZMIN, FZMAX] like the force kernel.
-
-    Returns
-    -------
-    numpy.ndarray
-        |dFy0/dalpha_y| at alpha_y = 0 (N/rad), float64, shape of ``fz`` (0-d for a scalar).
-    """
-    p = tire.as_array()
-    fz_arr = np.asarray(fz, dtype=np.float64)
-    flat = _flat(fz_arr)
-    out = np.array([mf52_cornering_stiffness(p, float(f)) for f in flat], dtype=np.float64)
-    return out.reshape(fz_arr.shape)
