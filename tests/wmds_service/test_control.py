@@ -29,7 +29,7 @@ from wmds_service import simulation as simulation_module
 from wmds_service.control import params as control_params_module
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
 from wmds_service.control.closed_loop import (
-    CONTROLLER_WORK,
+    CW,
     controller_step,
     initial_controller_state,
     initial_outputs,
@@ -335,7 +335,7 @@ def test_kinematic_prediction_has_no_lead_in_a_steady_turn(
                                              "mc.state_source": 1})
     ay = 6.0
     r = ay / speed
-    cv = build_control_vector(control, plant, SETUPS["kinOLC"])
+    cv = build_control_vector(control, plant, SETUPS["kinOLC"], full_scale=False)
     x = initial_state(plant, speed_m_s=speed, yaw_rate_rad_s=r)
     assert (x[X.PSI], x[X.VEL_X], x[X.VEL_Y], x[X.YAW_RATE]) == (0.0, speed, 0.0, r)
     cs = initial_controller_state(x, cv)
@@ -344,7 +344,7 @@ def test_kinematic_prediction_has_no_lead_in_a_steady_turn(
     ref[REF.AY], ref[REF.YAW_RATE], ref[REF.SPEED] = ay, r, speed
     tp = load_plant_tire(plant).as_array()
     u, cs_new, d = np.zeros(U.N), np.zeros(CS.N), np.zeros(D.N)
-    controller_step(cs, y, x, ref, cv, tp, u, cs_new, d, np.zeros(CONTROLLER_WORK))
+    controller_step(cs, y, x, ref, cv, tp, u, cs_new, d, np.zeros(CW.N))
     assert d[D.AY_CMD] == ay and d[D.AX_CMD] == 0.0 and d[D.YAW_ACC_CMD] == 0.0
     for i in range(3):
         vx, vy = speed - r * WY[i], r * WX[i]  # the wheel's present velocity (hand)
