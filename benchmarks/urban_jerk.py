@@ -1,0 +1,99 @@
+"""Jerk of what the driver gets on the traffic scenarios (issue #11 part 3).
+
+    PYTHONPATH=. .venv/bin/python benchmarks/urban_jerk.py [--setup dynCLC] [--set key=value ...]
+                                                           [--scenarios a,b] [--json out.json]
+
+For each SUMO and highway-env scenario: the reference's ``jerk_p99_abs`` (as in
+``metrics.json``: ``wmds_service.scenarios.path_reference.reference_quality``), the same 2-D
+jerk ``hypot(d ax/dt, d ay/dt)`` (central differences on the step grid) of the simulated
+ax, ay the driver gets (``SimulationResult.perceived``: the platform's true CG acceleration
+plus the tilt's gravity component), its p99 and max, the target ``2 ref + 1`` and the RMS
+errors of ax, ay and the yaw acceleration (``metrics.error_stats``), all from the
+``simulate()`` result arrays of a default run (``runner.prepare_job`` / ``run_job``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import numpy as np
+
+from wmds_service.runner import prepare_job, run_job
+from wmds_service.scenarios import list_scenarios
+
+JERK_TARGET_FACTOR = 2.0  # issue #11: simulated p99 <= 2 x reference p99 + 1 m/s^3
+JERK_TARGET_OFFSET_M_S3 = 1.0
+
+
+def planar_jerk(ax: np.ndarray, ay: np.ndarray, dt_s: float) -> np.ndarray:
+    """hypot(d ax/dt, d ay/dt) by central differences (the reference's definition)."""
+    return np.hypot(np.gradient(ax, dt_s), np.gradient(ay, dt_s))
+
+
+def traffic_scenarios() -> list[str]:
+    return [s.name for s in list_scenarios() if s.source in ("sumo", "highway-env")]
+
+
+def measure(scenario: str, setup: str, params: dict[str, Any]) -> dict[str, Any]:
+    """The jerk and error figures of one run."""
+    job = prepare_job(scenario, setup, params=params)
+    result, metrics = run_job(job)
+    ax, ay, _ = result.perceived()
+    j = planar_jerk(ax, ay, result.plant_params.solver.dt_s)
+    ref_p99 = metrics["reference"]["jerk_p99_abs"]
+    p99 = float(np.percentile(j, 99.0))
+    e = metrics["errors"]
+    return {
+        "scenario": scenario,
+        "ref_jerk_p99": ref_p99,
+        "sim_jerk_p99": p99,
+        "sim_jerk_max": float(j.max()),
+        "target": JERK_TARGET_FACTOR * ref_p99 + JERK_TARGET_OFFSET_M_S3,
+        "ok": p99 <= JERK_TARGET_FACTOR * ref_p99 + JERK_TARGET_OFFSET_M_S3,
+        "rms_ax": e["ax"]["rms"],
+        "rms_ay": e["ay"]["rms"],
+        "rms_yaw_acc": e["yaw_acc"]["rms"],
+    }
+
+
+def _value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--setup", default="dynCLC")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--scenarios", default="", help="comma-separated (default: all traffic)")
+    ap.add_argument("--json", default="", help="write the rows to this file")
+    a = ap.parse_args(argv)
+    params: dict[str, Any] = {}
+    for kv in a.set:
+        key, sep, val = kv.partition("=")
+        if not sep:
+            ap.error(f"--set expects KEY=VALUE, got {kv!r}")
+        params[key] = _value(val)
+    names = a.scenarios.split(",") if a.scenarios else traffic_scenarios()
+    rows = []
+    print(f"{'scenario':20s} {'ref p99':>8s} {'sim p99':>8s} {'sim max':>8s} {'target':>7s} "
+          f"{'ok':>3s} {'rms ax':>7s} {'rms ay':>7s} {'rms yaw':>8s}")
+    for name in names:
+        r = measure(name, a.setup, params)
+        rows.append(r)
+        print(f"{name:20s} {r['ref_jerk_p99']:8.2f} {r['sim_jerk_p99']:8.2f} "
+              f"{r['sim_jerk_max']:8.1f} {r['target']:7.2f} {'yes' if r['ok'] else 'NO':>3s} "
+              f"{r['rms_ax']:7.4f} {r['rms_ay']:7.4f} {r['rms_yaw_acc']:8.4f}", flush=True)
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump({"setup": a.setup, "params": params, "rows": rows}, fh, indent=1)
+    return 0 if all(r["ok"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
