@@ -169,8 +169,15 @@ def controller_step(
         leak = 1.0
         if speed < c[C.V_LOW]:
             leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_LOW])
-        ix = min(max(leak * cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
-        iy = min(max(leak * cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+        # the tire forces follow the demand with the relaxation lag sigma / v: below
+        # ki_full_speed the ax, ay integral gains scale with speed (constant phase margin).
+        # With washout only: there the base crawls under the vehicle's full demand; full-
+        # scale runs (paper §4) keep the paper's constant gains.
+        ks = 1.0
+        if c[C.WO_ON] > 0.5 and speed < c[C.KI_V_FULL]:
+            ks = speed / c[C.KI_V_FULL]
+        ix = min(max(leak * cs[CS.I_AX] + ks * c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+        iy = min(max(leak * cs[CS.I_AY] + ks * c[C.KI_AY] * ey * dt, -lim_a), lim_a)
         iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
         cs_new[CS.I_AX] = ix
         cs_new[CS.I_AY] = iy
@@ -245,6 +252,15 @@ def controller_step(
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
         torque += c[C.RR_COEF] * fz[i] * smooth_sign(v_roll / RR_SPEED_SCALE_M_S)
+        # wheel-spin damping: the spin / tread mode (~25 Hz) is damped by the tire only
+        # through |v| / sigma; below spin_damping_speed the drive adds a damping torque on
+        # the measured slip velocity (encoder x loaded radius - present rolling speed)
+        if c[C.SPIN_DAMP] > 0.0 and c[C.WO_ON] > 0.5:  # washout runs only, as the PI schedule
+            dm = y_meas[Y.STEER_ANGLE + i]
+            v_now = math.cos(dm) * (vxb - r * wy) + math.sin(dm) * (vyb + r * wx)
+            w_sd = 1.0 - smoothstep(abs(v_now) / c[C.SPIN_DAMP_V])
+            r_l = c[C.R0_TIRE] - fz[i] / c[C.K_TIRE]
+            torque -= c[C.SPIN_DAMP] * w_sd * r_l * (y_meas[Y.WHEEL_SPEED + i] * r_l - v_now)
         u[i] = torque
         u[3 + i] = delta_dem
         cs_new[CS.DELTA_DEM + i] = delta_dem

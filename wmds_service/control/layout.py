@@ -126,4 +126,7 @@ class C(IntEnum):
     R0_TIRE = 65  # m, unloaded tire radius (observer: loaded rolling radius R0 - Fz / kz)
     K_TIRE = 66  # N/m, tire vertical stiffness
     OBS_SIDE_SLIP = 67  # 1: the observer uses the no-side-slip pseudo-measurement
-    N = 68
+    KI_V_FULL = 68  # m/s, the ax, ay integral gains scale with speed below this (0: off)
+    SPIN_DAMP = 69  # N s/m, wheel-spin damping on the measured longitudinal slip velocity
+    SPIN_DAMP_V = 70  # m/s, wheel speed from which the spin damping is faded out
+    N = 71

@@ -96,6 +96,8 @@ class MotionControl:
     rolling_resistance_feedforward: int = 1
     stop_speed_m_s: float = 0.3
     slip_model: int = 0
+    spin_damping_n_s_m: float = 2500.0
+    spin_damping_speed_m_s: float = 5.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -127,6 +129,7 @@ class PI:
     ki_yaw_1_s: float = 8.0
     integrator_limit_m_s2: float = 4.0
     integrator_limit_rad_s2: float = 2.0
+    ki_full_speed_m_s: float = 2.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -159,7 +162,7 @@ def _validate(p: ControlParams) -> None:
                 "washout.tau_d_s", "mc.cornering_stiffness_n_rad", "mc.friction_limit",
                 "mc.standstill_speed_m_s", "mc.allocation_iterations",
                 "mc.root_tolerance_rad", "mc.discrete_step_rad", "mc.cornering_stiffness_scale",
-                "mc.stop_speed_m_s", "mc.low_speed_m_s"):
+                "mc.stop_speed_m_s", "mc.low_speed_m_s", "mc.spin_damping_speed_m_s"):
         sec, name = key.split(".")
         if getattr(getattr(p, sec), name) <= 0:
             raise ParameterError(key, "must be > 0")
@@ -269,6 +272,9 @@ def build_control_vector(
     c[C.KI_AX], c[C.KI_AY], c[C.KI_YAW] = pi.ki_ax_1_s, pi.ki_ay_1_s, pi.ki_yaw_1_s
     c[C.ILIM_A] = pi.integrator_limit_m_s2
     c[C.ILIM_YAW] = pi.integrator_limit_rad_s2
+    c[C.KI_V_FULL] = pi.ki_full_speed_m_s
+    c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
+    c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     return c
 
 
