@@ -460,18 +460,14 @@ _WASHOUT_DYNOLC = pytest.mark.xfail(
     "crawls at <= 1 m/s, and the yaw-orientation feedback is faded out below "
     "mc.low_speed_m_s = 2 m/s; final 3.2 m of the 12.1 m peak (27 %)",
 )
-_WASHOUT_KINOLC = pytest.mark.xfail(
-    strict=True,
-    reason="kinOLC: from ~8 s the base wanders at 0.3-0.5 m/s with its yaw swinging +-0.6 rad "
-    "(reference yaw 0, yaw feedback faded below 2 m/s) and wheel 2's steer demand winds up "
-    "from 1.7 to 14 rad (two full turns) in 20 s; final 6.0 m of the 12.1 m peak (50 %)",
-)
+# kinOLC returns since the wheel-spin damping (mc.spin_damping_n_s_m, issue #11): final 1.9 m
+# of the 12.0 m peak (16 %); before it wandered (final 6.0 m, 50 %)
 
 
 @pytest.mark.parametrize(
     "setup",
     ["dynCLC", "kinCLC", pytest.param("dynOLC", marks=_WASHOUT_DYNOLC),
-     pytest.param("kinOLC", marks=_WASHOUT_KINOLC)],
+     "kinOLC"],
 )
 def test_washout_returns_base_toward_origin(plant: PlantParams, setup: str) -> None:
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
