@@ -120,7 +120,7 @@ def controller_step(
     if c[C.FULL_SCALE] != 0.0:
         ax_cmd, ay_cmd = full_scale_guard(ref, c, vxb, vyb, ax_cmd, ay_cmd)
     util = motion_control_step(cs, cs_new, c, tp, ax_cmd, ay_cmd, yaw_cmd, vxb, vyb, speed, r,
-                               fade, u, d, work[CW.MC:CW.OBSERVER])
+                               fade, y_meas, u, d, work[CW.MC:CW.OBSERVER])
     d[D.AX_DEM] = ax_dem
     d[D.AY_DEM] = ay_dem
     d[D.YAW_ACC_DEM] = yaw_dem

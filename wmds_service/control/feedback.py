@@ -41,7 +41,9 @@ def pi_rejection(
     The integrators (``cs`` -> ``cs_new``) are clamped to ``pi.integrator_limit_*``; below
     ``mc.low_speed_m_s`` the base has no lateral authority (no slip without motion), so they
     leak toward zero (time constant :data:`STANDSTILL_LEAK_S` at standstill) instead of
-    winding up. Returns the commands (ax, ay [m/s²], yaw acceleration [rad/s²]) to MC.
+    winding up; with washout on, the ax, ay integral gains also scale with speed below
+    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle). Returns the commands (ax, ay
+    [m/s²], yaw acceleration [rad/s²]) to MC.
     """
     dt = c[C.DT]
     ex = cs[CS.AX_DEM_PREV] - y_meas[Y.IMU_AX]
@@ -52,8 +54,15 @@ def pi_rejection(
     leak = 1.0
     if speed < c[C.V_LOW]:
         leak = 1.0 - dt / STANDSTILL_LEAK_S * (1.0 - speed / c[C.V_LOW])
-    ix = min(max(leak * cs[CS.I_AX] + c[C.KI_AX] * ex * dt, -lim_a), lim_a)
-    iy = min(max(leak * cs[CS.I_AY] + c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+    # the tire forces follow the demand with the relaxation lag sigma / v: below
+    # pi.ki_full_speed_m_s the ax, ay integral gains scale with speed (a constant phase
+    # margin). With washout only: there the base crawls under the vehicle's full demand;
+    # full-scale runs (paper §4) keep the paper's constant gains.
+    ks = 1.0
+    if c[C.WO_ON] != 0.0 and speed < c[C.KI_V_FULL]:
+        ks = speed / c[C.KI_V_FULL]
+    ix = min(max(leak * cs[CS.I_AX] + ks * c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+    iy = min(max(leak * cs[CS.I_AY] + ks * c[C.KI_AY] * ey * dt, -lim_a), lim_a)
     iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
     cs_new[CS.I_AX] = ix
     cs_new[CS.I_AY] = iy

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from plant._jit import kernel
-from plant.layout import U
+from plant.layout import U, Y
 from plant.smooth import smooth_sign
 from plant.tire import mf52_forces
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
@@ -285,11 +285,31 @@ def wheel_command(
 
 
 @kernel
+def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: int,
+                        vx: float, vy: float, fz: float) -> float:
+    """Damping torque [N m] of wheel ``i``'s spin on its tread (beyond the paper, issue #11).
+
+    The wheel's spin inertia on the tire's longitudinal tread spring is a ~25 Hz mode that
+    the tire damps only through |v| / sigma_k; allocation changes ring it at a crawl. The
+    drive subtracts c r_l (omega r_l - v_roll): ``mc.spin_damping_n_s_m`` times the
+    measured slip velocity (encoder x loaded radius R0 - Fz/kz at the estimated load ``fz``
+    minus the present rolling speed along the measured steer angle; ``vx, vy`` the wheel
+    velocity [m/s], platform frame), faded out (smoothstep) up to
+    ``mc.spin_damping_speed_m_s``.
+    """
+    dm = y_meas[Y.STEER_ANGLE + i]
+    v_now = math.cos(dm) * vx + math.sin(dm) * vy
+    w_sd = 1.0 - smoothstep(abs(v_now) / c[C.SPIN_DAMP_V])
+    r_l = c[C.R0_TIRE] - fz / c[C.K_TIRE]
+    return c[C.SPIN_DAMP] * w_sd * r_l * (y_meas[Y.WHEEL_SPEED + i] * r_l - v_now)
+
+
+@kernel
 def motion_control_step(
     cs: NDArray[np.float64], cs_new: NDArray[np.float64], c: NDArray[np.float64],
     tp: NDArray[np.float64], ax_cmd: float, ay_cmd: float, yaw_cmd: float, vxb: float,
-    vyb: float, speed: float, yaw_rate: float, fade: float, u: NDArray[np.float64],
-    d: NDArray[np.float64], work: NDArray[np.float64],
+    vyb: float, speed: float, yaw_rate: float, fade: float, y_meas: NDArray[np.float64],
+    u: NDArray[np.float64], d: NDArray[np.float64], work: NDArray[np.float64],
 ) -> float:
     """Motion control for one step (paper §3.2): the commanded CG accelerations to hub
     torques and steer angles ``u`` (U.N,).
@@ -298,7 +318,8 @@ def motion_control_step(
     equal-utilisation distribution over the three wheels (warm-started from ``cs``), then
     per wheel :func:`wheel_command` at the wheel's velocity from the platform-frame CG
     velocity ``vxb, vyb`` (``speed`` its magnitude) and ``yaw_rate``, plus the
-    rolling-resistance feed-forward.
+    rolling-resistance feed-forward and, with washout on, the wheel-spin damping on the
+    latest encoders ``y_meas`` (:func:`spin_damping_torque`).
     ``fade`` (0 at standstill, 1 above ``mc.low_speed_m_s``) scales the kinematic MC's
     prediction horizon. Writes the per-wheel diagnostics into ``d``; ``work`` (MW.N,)
     scratch. Returns the demanded friction utilisation max_i |F_i|/Fz_i before the cap.
@@ -350,6 +371,9 @@ def motion_control_step(
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
         torque += c[C.RR_COEF] * fz[i] * smooth_sign(v_roll / RR_SPEED_SCALE_M_S)
+        if c[C.SPIN_DAMP] > 0.0 and c[C.WO_ON] != 0.0:
+            torque -= spin_damping_torque(c, y_meas, i, vxb - yaw_rate * wy,
+                                          vyb + yaw_rate * wx, fz[i])
         u[U.HUB_TORQUE + i] = torque
         u[U.STEER_ANGLE + i] = delta_dem
         d[D.SLIP_DEM + i] = alpha
