@@ -315,6 +315,11 @@ def _validate(p: PlantParams) -> None:
         v = getattr(getattr(p, sec), name)
         if isinstance(v, float) and v < 0.0 and "bias" not in name:
             raise ParameterError(key, f"must be >= 0, got {v}")
+    # a platform, not a point: below this the derived wheel-unit masses lose their meaning
+    # (and m / r^2 overflows); above it no hall holds it (bounds: assumption)
+    if not 0.3 <= p.geometry.edge_length_m <= 20.0:
+        raise ParameterError("geometry.edge_length_m",
+                             f"must be within 0.3 .. 20 m, got {p.geometry.edge_length_m}")
     if p.central_mass_kg <= 0.0:
         raise ParameterError(
             "mass.total_yaw_inertia_kg_m2",

@@ -6,6 +6,7 @@ Files are written under a temporary name and renamed, so a reader never sees hal
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -24,19 +25,35 @@ PLOT_POINTS = 5000  # samples per line of perception.png
 
 @contextmanager
 def atomic_write(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """Write ``path`` via a temporary sibling and an atomic rename."""
+    """Write ``path`` via a temporary sibling and an atomic rename; a write that fails
+    leaves the previous file and no temporary one."""
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, mode) as fh:
-        yield fh
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None (JSON has no NaN): a diverged
+    run still gets its metrics.json, with ``finite: false`` and nulls where it diverged."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def write_metrics(metrics: dict[str, Any], out_dir: Path) -> Path:
     path = out_dir / "metrics.json"
     with atomic_write(path) as fh:
-        json.dump(metrics, fh, indent=2, allow_nan=False)
+        json.dump(json_safe(metrics), fh, indent=2, allow_nan=False)
         fh.write("\n")
     return path
 

@@ -537,7 +537,9 @@ def test_washout_returns_base_toward_origin(
     assert dist[-1] < 0.2 * dist.max()
 
 
-def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams) -> None:
+@pytest.mark.parametrize("spin_damping", [0.0, 2500.0])
+def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams,
+                                                             spin_damping: float) -> None:
     # The kinematic MC has lateral and yaw authority only through its prediction lead (at
     # speed, a wheel steered along its velocity gives no slip force). By default the lead and
     # the heading hold fade out below mc.low_speed_m_s = 2 m/s, so an open-loop base crawling
@@ -545,21 +547,29 @@ def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams)
     # yaw-rate part of their velocity and wind up. With the lead kept down to the crawl band
     # the base returns (lead only: 0.9 %; with mc.low_speed_m_s = 0.3, lead and heading hold:
     # the test above), but kinOLC is then worse on every urban scenario measured (score +12
-    # to +54 %, README), so the default stays.
-    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    # to +54 %, README), so the default stays. The wheel-spin damping (issue #11, default
+    # 2500 N s/m) takes the 25 Hz spin ringing out of the crawl and most of the wander with it.
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0,
+                                             "mc.spin_damping_n_s_m": spin_damping})
     result = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, control)
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
     steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
     psi = np.abs(result.states[:, X.PSI]).max()
-    print(f"washout kinOLC (lead faded below 2 m/s): peak {dist.max():.3f} m, final "
-          f"{dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max |steer demand| {steer:.2f} "
-          f"rad, max |yaw| {psi:.3f} rad")
+    print(f"washout kinOLC (lead faded below 2 m/s, spin damping {spin_damping}): peak "
+          f"{dist.max():.3f} m, final {dist[-1]:.3f} m ({dist[-1] / dist.max():.1%}), max "
+          f"|steer demand| {steer:.2f} rad, max |yaw| {psi:.3f} rad")
     assert dist.max() > 5.0
-    # measured: final 6.0 m of the 12.1 m peak (50 %), yaw up to 0.72 rad (reference 0),
-    # steer demand up to 15.2 rad (more than two full turns)
-    assert dist[-1] > 0.3 * dist.max()
-    assert psi > 0.3
-    assert steer > 2.0 * math.pi
+    assert psi > 0.3  # the heading is not held at a crawl either way (reference yaw 0)
+    if spin_damping == 0.0:
+        # measured: final 6.0 m of the 12.1 m peak (50 %), yaw up to 0.72 rad, steer demand
+        # up to 15.2 rad (more than two full turns)
+        assert dist[-1] > 0.3 * dist.max()
+        assert steer > 4.0 * math.pi
+    else:
+        # measured: final 1.9 m of the 12.0 m peak (16 %), yaw up to 0.59 rad, steer demand
+        # up to 6.9 rad (still more than a turn: the lead is what is missing)
+        assert dist[-1] < 0.25 * dist.max()
+        assert 2.0 * math.pi < steer < 4.0 * math.pi
 
 
 @pytest.mark.parametrize("offsets", ["tire", "removed"])

@@ -313,8 +313,8 @@ def test_compute_metrics_document(tilted: SimulationResult) -> None:
     m = compute_metrics(tilted, overrides=overrides, limit_m=60.0)
     overrides["tilt.enabled"] = 0
     assert set(m) == {"scenario", "source", "setup", "duration_s", "dt_s", "overrides",
-                      "params_hash", "finite", "errors", "reference", "workspace",
-                      "actuators", "tracking"}
+                      "params_hash", "finite", "errors", "reference", "simulated",
+                      "perception", "workspace", "actuators", "tracking"}
     assert m["overrides"] == {"tilt.enabled": 1}, "the document keeps its own copy"
     assert (m["scenario"], m["source"], m["setup"]) == ("horizontal8", "paper", "dynCLC")
     assert m["dt_s"] == 0.001

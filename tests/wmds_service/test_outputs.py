@@ -233,24 +233,24 @@ def test_write_metrics_round_trips(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_write_metrics_refuses_non_finite_and_keeps_the_old_file(tmp_path: Path,
-                                                                 bad: float) -> None:
-    """metrics.json is strict JSON (``allow_nan=False``): a NaN is an error, and the previous
-    complete file is left as it was (the rename never happens)."""
-    path = write_metrics({"run": 1}, tmp_path)
-    with pytest.raises(ValueError, match="not JSON compliant"):
-        write_metrics({"run": 2, "errors": {"ax": {"rms": bad}}}, tmp_path)
-    assert json.loads(path.read_text()) == {"run": 1}
-
-
-@pytest.mark.xfail(strict=True, reason="outputs.atomic_write leaves its temporary file "
-                   "'.metrics.json.tmp<pid>' behind when the write fails (json.dump raising "
-                   "on a NaN): the exception skips os.replace and nothing removes the file; "
-                   "measured: the folder holds ['.metrics.json.tmpNNNN', 'metrics.json']")
-def test_failed_write_leaves_no_temporary_file(tmp_path: Path) -> None:
+def test_write_metrics_writes_non_finite_as_null(tmp_path: Path, bad: float) -> None:
+    """metrics.json is strict JSON: a diverged run's NaN or inf is written as null (so the
+    file, with ``finite: false``, still exists), the rest unchanged, no temporary file."""
     write_metrics({"run": 1}, tmp_path)
-    with pytest.raises(ValueError):
-        write_metrics({"rms": math.nan}, tmp_path)
+    path = write_metrics({"run": 2, "finite": False,
+                          "errors": {"ax": {"rms": bad, "max_abs": 1.5}}, "bbox": [bad, 2.0]},
+                         tmp_path)
+    assert json.loads(path.read_text()) == {"run": 2, "finite": False,
+                                            "errors": {"ax": {"rms": None, "max_abs": 1.5}},
+                                            "bbox": [None, 2.0]}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
+
+
+def test_failed_write_leaves_the_old_file_and_no_temporary_file(tmp_path: Path) -> None:
+    path = write_metrics({"run": 1}, tmp_path)
+    with pytest.raises(TypeError):
+        write_metrics({"run": 2, "bad": object()}, tmp_path)  # not JSON serialisable
+    assert json.loads(path.read_text()) == {"run": 1}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
 
 
@@ -264,12 +264,12 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 def test_write_plots(result: SimulationResult, tmp_path: Path) -> None:
     paths = write_plots(result, tmp_path)
-    names = ["error_cdf.png", "timeseries.png", "workspace.png"]
-    assert paths == [tmp_path / n for n in names]
+    names = ["error_cdf.png", "perception.png", "timeseries.png", "workspace.png"]
+    assert sorted(paths) == [tmp_path / n for n in names]
     assert sorted(p.name for p in tmp_path.iterdir()) == names, "no temporary file"
     # figure size [in] x 90 dpi
     sizes = {"error_cdf.png": (1080, 324), "timeseries.png": (900, 630),
-             "workspace.png": (495, 495)}
+             "workspace.png": (495, 495), "perception.png": (900, 900)}
     for p in paths:
         assert _png_size(p) == sizes[p.name], p.name
         assert p.stat().st_size > 10_000, p.name  # axes, lines and labels, not a blank page
