@@ -24,7 +24,7 @@ A suite file::
     mode = "all"                          # "all" checks must hold, or "any" of them
     checks = [
       { case = "tjunction/kinCLC", metric = "derived.score", op = "<", other = "tjunction/kinOLC" },
-      { case = "horizontal8/dynCLC", metric = "tracking.path_deviation_end_m", op = "<", value = 5 },
+      { case = "horizontal8/dynCLC", metric = "errors.ay.rms", op = "<", value = 0.5 },
     ]
 
 An expectation names a dotted metric key (see :func:`wmds_service.regress.compare.metric_keys`)
