@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     findings = []
     for f in suite.findings:
         ok, texts = evaluate_finding(f, values)
-        findings.append(FindingVerdict(f.id, f.rule, ok, texts))
+        findings.append(FindingVerdict(f.id, f.rule, ok, texts, f.known_failure))
     if args.junit is not None:
         write_junit(args.junit, junit_tree(suite.name, verdicts, runs, findings, wall))
     report = None
@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
             if v.status == "error":
                 _err(f"case {v.name} did not run: {v.error}")
         return EXIT_INFRA
-    bad = any(v.status != "pass" for v in verdicts) or any(not f.reproduced for f in findings)
+    bad = any(v.status != "pass" for v in verdicts) or any(f.bad for f in findings)
     if args.update_baseline:
         if bad:
             _err(f"baseline not written: expectations or findings fail ({bpath})")

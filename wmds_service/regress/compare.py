@@ -272,10 +272,26 @@ class CaseVerdict:
 
 @dataclass(slots=True)
 class FindingVerdict:
+    """A finding judged. One with a ``known_failure`` that is not reproduced is reported as
+    known, not as a regression; one that is reproduced although marked known gets a note."""
+
     id: str
     rule: str
     reproduced: bool
     checks: list[str]
+    known_failure: str | None = None
+
+    @property
+    def bad(self) -> bool:
+        return not self.reproduced and self.known_failure is None
+
+    @property
+    def label(self) -> str:
+        if self.reproduced:
+            return "reproduced" + (" (marked known_failure: remove the mark)"
+                                   if self.known_failure else "")
+        return "NOT reproduced" + (f" (known: {self.known_failure})" if self.known_failure
+                                   else "")
 
 
 def judge_case(case: Case, metrics: Mapping[str, Any] | None,

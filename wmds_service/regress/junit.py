@@ -44,11 +44,14 @@ def junit_tree(suite_name: str, verdicts: list[CaseVerdict], runs: list[CaseRun]
     root.append(ts)
     if findings:
         fname = f"{suite_name}.findings"
-        fs = _suite_element(fname, len(findings), sum(not f.reproduced for f in findings), 0,
-                            0.0)
+        fs = _suite_element(fname, len(findings), sum(f.bad for f in findings), 0, 0.0)
+        fs.set("skipped", str(sum(not f.reproduced and not f.bad for f in findings)))
         for f in findings:
             tc = ET.SubElement(fs, "testcase", {"classname": fname, "name": f.id})
-            if not f.reproduced:
+            if not f.reproduced and f.known_failure is not None:
+                ET.SubElement(tc, "skipped", {"message": f"known not reproduced: "
+                                                         f"{f.known_failure}"})
+            elif not f.reproduced:
                 failed = [c for c in f.checks if c.endswith("fails") or "missing" in c]
                 el = ET.SubElement(tc, "failure", {
                     "message": f"not reproduced: {f.rule}; " + "; ".join(failed[:3]),
@@ -57,7 +60,7 @@ def junit_tree(suite_name: str, verdicts: list[CaseVerdict], runs: list[CaseRun]
             ET.SubElement(tc, "system-out").text = "\n".join([f.rule, *f.checks])
         root.append(fs)
     root.set("tests", str(len(verdicts) + len(findings)))
-    root.set("failures", str(fails + sum(not f.reproduced for f in findings)))
+    root.set("failures", str(fails + sum(f.bad for f in findings)))
     root.set("errors", str(errs))
     ET.indent(root)
     return ET.ElementTree(root)

@@ -41,15 +41,16 @@ def print_table(suite_name: str, verdicts: list[CaseVerdict], findings: list[Fin
         if j == 0:
             print("  ".join(["-" * w for w in widths] + ["------"]), file=out)
     for f in findings:
-        print(f"finding {f.id}: {'reproduced' if f.reproduced else 'NOT reproduced'}",
-              file=out)
+        print(f"finding {f.id}: {f.label}", file=out)
     n_pass = sum(v.status == "pass" for v in verdicts)
     n_fail = sum(v.status == "fail" for v in verdicts)
     n_err = sum(v.status == "error" for v in verdicts)
-    f_bad = sum(not f.reproduced for f in findings)
+    f_ok = sum(f.reproduced for f in findings)
+    f_known = sum(not f.reproduced and not f.bad for f in findings)
     line = f"suite {suite_name}: {n_pass} passed, {n_fail} failed, {n_err} did not run"
     if findings:
-        line += f"; findings: {len(findings) - f_bad}/{len(findings)} reproduced"
+        line += f"; findings: {f_ok}/{len(findings)} reproduced" + (
+            f", {f_known} known not reproduced" if f_known else "")
     print(f"{line} ({wall_s:.1f} s)", file=out)
     if report is not None:
         print(f"report: {report}", file=out)
@@ -97,7 +98,7 @@ def write_report(out_dir: Path, suite_name: str, suite_path: Path, verdicts: lis
 
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = table(verdicts)
-    n_bad = sum(v.status != "pass" for v in verdicts) + sum(not f.reproduced for f in findings)
+    n_bad = sum(v.status != "pass" for v in verdicts) + sum(f.bad for f in findings)
     md = [f"# wmds regress: suite `{suite_name}`", "",
           f"Suite file `{suite_path}`; {mode}; baseline "
           f"{f'`{baseline}`' if baseline else 'none'} (rtol {rtol:g}, direction-aware: a "
@@ -124,8 +125,7 @@ def write_report(out_dir: Path, suite_name: str, suite_path: Path, verdicts: lis
     if findings:
         md += ["", "## Findings", ""]
         for f in findings:
-            md.append(f"- **{f.id}**: {'reproduced' if f.reproduced else 'NOT reproduced'} — "
-                      f"{f.rule}")
+            md.append(f"- **{f.id}**: {f.label} — {f.rule}")
             md += [f"  - `{c}`" for c in f.checks]
     notes = [(v.name, n) for v in verdicts for n in v.notes]
     if notes:

@@ -22,6 +22,7 @@ A suite file::
     id = "closed_loop_beats_open_loop"
     rule = "score(xCLC) < score(xOLC)"
     mode = "all"                          # "all" checks must hold, or "any" of them
+    # known_failure = "why"               # optional: known not to hold (reported, not failed)
     checks = [
       { case = "tjunction/kinCLC", metric = "derived.score", op = "<", other = "tjunction/kinOLC" },
       { case = "horizontal8/dynCLC", metric = "errors.ay.rms", op = "<", value = 0.5 },
@@ -56,7 +57,7 @@ EXIT_INFRA = 3
 SUITE_KEYS = ("name", "description", "duration_s", "expect")
 CASE_KEYS = ("name", "scenario", "trajectory", "setup", "duration_s", "params", "expect")
 BOUND_KEYS = ("min", "max", "equals", "rtol", "baseline")
-FINDING_KEYS = ("id", "rule", "mode", "checks")
+FINDING_KEYS = ("id", "rule", "mode", "checks", "known_failure")
 CHECK_KEYS = ("case", "metric", "op", "other", "other_metric", "value", "factor")
 TOP_KEYS = ("suite", "case", "finding")
 OPS = ("<", "<=", ">", ">=")
@@ -135,6 +136,7 @@ class Finding:
     rule: str
     mode: str
     checks: tuple[Check, ...]
+    known_failure: str | None = None  # why this finding is known not to be reproduced
     line: int = 0
 
 
@@ -219,7 +221,7 @@ class _Lines:
                 continue
             m = _HEADER_ARRAY.match(line)
             if m:
-                base = self._path(m.group(1), counters)
+                base = self._path(m.group(1), counters, array=True)
                 idx = counters.get(base, -1) + 1
                 counters[base] = idx
                 current = base + (idx,)
@@ -240,12 +242,15 @@ class _Lines:
                 elif value.startswith("[") and value.count("[") > value.count("]"):
                     array_key, array_index = key, 0
 
-    def _path(self, dotted: str, counters: dict[tuple[Any, ...], int]) -> tuple[Any, ...]:
+    def _path(self, dotted: str, counters: dict[tuple[Any, ...], int],
+              array: bool = False) -> tuple[Any, ...]:
+        """A header's path; parents that are arrays of tables get their latest index (and
+        the last part too, unless this is an ``[[array]]`` header itself)."""
         parts = [_unquote(p.strip()) for p in re.findall(r"\"[^\"]*\"|'[^']*'|[^.]+", dotted)]
         path: tuple[Any, ...] = ()
-        for p in parts:
+        for i, p in enumerate(parts):
             path += (p,)
-            if path in counters:  # an array of tables: its latest element
+            if path in counters and not (array and i == len(parts) - 1):
                 path += (counters[path],)
         return path
 
@@ -450,7 +455,11 @@ def _finding(r: _Reader, raw: Any, j: int, cases: Mapping[str, Case],
         checks.append(Check(case=c["case"], metric=c["metric"], op=c["op"],
                             other=c.get("other"), other_metric=c.get("other_metric"),
                             value=value, factor=factor, line=r.lines.line(*cp)))
-    return Finding(id=fid, rule=rule, mode=mode, checks=tuple(checks),
+    known = None
+    if "known_failure" in f:
+        known = r.string(f["known_failure"], path + ("known_failure",),
+                         f"finding[{j}].known_failure")
+    return Finding(id=fid, rule=rule, mode=mode, checks=tuple(checks), known_failure=known,
                    line=r.lines.line(*path))
 
 
