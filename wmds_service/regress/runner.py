@@ -31,7 +31,12 @@ QUEUE_FULL_RETRY_S = 1.0
 
 
 class InfrastructureError(RuntimeError):
-    """The suite could not be run (server unreachable, key refused): exit code 3."""
+    """A case or the suite could not be run: exit code 3. ``fatal``: no later case can run
+    either (server unreachable, key refused), so the run stops."""
+
+    def __init__(self, message: str, *, fatal: bool = False) -> None:
+        super().__init__(message)
+        self.fatal = fatal
 
 
 @dataclass(slots=True)
@@ -40,7 +45,7 @@ class CaseRun:
     metrics: dict[str, Any] | None = None
     signals: dict[str, list[float]] | None = None
     error: str | None = None  # why the case did not run
-    wall_s: float | None = None
+    wall_s: float | None = None  # the case's own wall time (server runs; None on the pool)
     job_id: str | None = None
     out_dir: Path | None = None
 
@@ -67,9 +72,7 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
         jobs.append(SweepJob(scenario=c.scenario, setup=c.setup, params=dict(c.params),
                              duration_s=c.duration_s, keep_signals=SIGNAL_EVERY,
                              out_dir=None if out is None else str(out)))
-    t0 = time.monotonic()
     rows = run_sweep(jobs, workers=workers, progress=progress) if jobs else []
-    wall = time.monotonic() - t0
     for i, row in zip(pool_idx, rows, strict=True):
         r = runs[i]
         if "error" in row:
@@ -77,7 +80,6 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
         else:
             r.metrics = row["metrics"]
             r.signals = {k: list(map(float, row["signals"][k])) for k in SIGNAL_NAMES}
-        r.wall_s = wall / max(1, len(jobs))  # the pool's mean share; runs overlap
     for i, c in enumerate(suite.cases):
         if c.trajectory is not None:
             _run_trajectory(runs[i], report_dir)
@@ -160,7 +162,8 @@ class ServerClient:
             status, raw = exc.code, exc.read()
         except (urllib.error.URLError, OSError) as exc:
             reason = getattr(exc, "reason", exc)
-            raise InfrastructureError(f"server {self.url} unreachable: {reason}") from exc
+            raise InfrastructureError(f"server {self.url} unreachable: {reason}",
+                                      fatal=True) from exc
         try:
             doc = json.loads(raw) if raw else None
         except ValueError:
@@ -169,7 +172,7 @@ class ServerClient:
             detail = doc.get("detail", doc) if isinstance(doc, dict) else doc
             raise InfrastructureError(
                 f"server {self.url} answered 401 Unauthorized ({detail}): set WMDS_API_KEY "
-                "to the server's key")
+                "to the server's key", fatal=True)
         return status, doc
 
     def check(self) -> None:
@@ -213,7 +216,8 @@ class ServerClient:
             reason = rcvd.reason if rcvd is not None else ""
             if code == 1008:
                 raise InfrastructureError(f"server {self.url} closed the stream of job "
-                                          f"{job_id}: {reason} (1008): set WMDS_API_KEY") from exc
+                                          f"{job_id}: {reason} (1008): set WMDS_API_KEY",
+                                          fatal=True) from exc
             raise InfrastructureError(f"stream of job {job_id} closed before its end "
                                       f"message (code {code}: {reason})") from exc
         except InvalidStatus as exc:
@@ -291,7 +295,7 @@ def run_server(suite: Suite, url: str, *, jobs: int | None = None,
             _run_on_server(client, r, stop)
         except InfrastructureError as exc:
             r.error = str(exc)
-            if "401" in str(exc) or "unreachable" in str(exc) or "1008" in str(exc):
+            if exc.fatal:
                 fatal.append(exc)
                 stop.set()
 

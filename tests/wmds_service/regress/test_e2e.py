@@ -106,7 +106,7 @@ def test_server_run_passes_and_matches_the_local_baseline(
     assert "suite tiny: 2 passed" in r.out
     assert sorted(_junit(tmp_path / "j.xml")) == ["horizontal8/dynCLC", "tj-kin"]
     # an impossible expectation through the server: exit 1, the case named
-    bad = write_suite(IMPOSSIBLE, "bad")
+    bad = write_suite(IMPOSSIBLE.split("\n[[case]]\nname = \"tj-kin\"")[0], "bad")
     r = regress("--suite", str(bad), "--server", server.url, "--junit", str(tmp_path / "b.xml"))
     assert r.rc == 1
     assert _junit(tmp_path / "b.xml")["horizontal8/dynCLC"].find("failure") is not None
@@ -134,3 +134,26 @@ def test_an_unreachable_server_exits_3(regress, write_suite):
     r = regress("--suite", str(write_suite(TINY, "tiny")), "--server",
                 f"http://127.0.0.1:{port}")
     assert r.rc == 3 and "unreachable" in r.err and "Traceback" not in r.err
+
+
+def test_a_case_that_fails_to_run_exits_3_and_is_an_error_in_junit(
+        regress, write_suite, tmp_path, monkeypatch):
+    import wmds_service.sweep as sweep
+
+    real = sweep.run_one
+
+    def run_one(job):  # the job's run raises, as a diverging simulation would
+        if job.scenario == "tjunction":
+            return {"scenario": job.scenario, "setup": job.setup, "params": {},
+                    "error": "RuntimeError: simulation diverged"}
+        return real(job)
+
+    monkeypatch.setattr(sweep, "run_one", run_one)
+    r = regress("--suite", str(write_suite(TINY, "tiny")), "--jobs", "1",
+                "--junit", str(tmp_path / "j.xml"))
+    assert r.rc == 3
+    assert "case tj-kin did not run: RuntimeError: simulation diverged" in r.err
+    tcs = _junit(tmp_path / "j.xml")
+    err = tcs["tj-kin"].find("error")
+    assert err is not None and "diverged" in err.get("message", "")
+    assert tcs["horizontal8/dynCLC"].find("error") is None
