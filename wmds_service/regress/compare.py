@@ -15,26 +15,35 @@ regression only when it is *worse* than the baseline by more than the tolerance
 ``rtol``, ``floor`` an absolute tolerance of the family so that metrics near zero (a standstill's
 errors, a latency of 0 ms) do not flag numerical noise:
 
-====================================  ==========  =====================================
-family                                direction   floor
-====================================  ==========  =====================================
-``errors.*.latency_ms``               ``|x|`` ↓   5 ms (a few 1 ms steps, paper §3.3.6)
-``errors.*.mean``, ``*.drift_per_min``  ``|x|`` ↓  0.005 m/s² (rad/s²)
-``errors.*`` (rms, percentiles, max)  ↓           0.005 m/s² (rad/s²), ~0.5 mg
-``derived.score``, ``*jerk*``,        ↓           0.005 (m/s², m/s³)
-``*score*``, ``*false_cue*``
-``tracking.*``                        ↓           0.01 m
-``workspace.*`` (extent, area, tilt)  ↓           0.01 (m, m², rad)
-``actuators.*energy_net_j``           ``|x|`` ↓   1 J
-``actuators.*``                       ↓           0.001 (friction use), 1 (N·m, W, J)
-``finite``, ``workspace.exceeds_limit`` bool     true→false (finite), false→true (exceeds)
-anything else (``reference.*``,       ↕ either    1e-6 relative to the values' scale
-``duration_s``, ``dt_s``, derived)    way
-====================================  ==========  =====================================
+=========================================  =========  =========================================
+key (first match wins)                     better     absolute floor
+=========================================  =========  =========================================
+``finite``                                 true       (true -> false regresses)
+``workspace.exceeds_limit``                false      (false -> true regresses)
+``workspace.limit_m``                      ↕          1e-9 m (an input)
+``errors.*.latency_ms``                    ↓ ``|x|``  5 ms (a few 1 ms steps, paper §3.3.6)
+``errors.*.mean``, ``errors.*.drift_per_min``  ↓ ``|x|``  0.005 m/s² (rad/s²; per min)
+``errors.*`` (rms, percentiles, max)       ↓          0.005 m/s² (rad/s²), about 0.5 mg
+``derived.score``                          ↓          0.005 m/s²
+``reference.*``                            ↕          1e-6 (the scenario's reference: an input)
+``*jerk*``, ``*score*``, ``*false_cue*``   ↓          0.005
+``tracking.*``                             ↓          0.01 m
+``workspace.max_tilt_rad``                 ↓          0.001 rad
+``workspace.*`` (extent, area, path)       ↓          0.01 (m, m²)
+``actuators.energy_net_j``                 ↓ ``|x|``  1 J
+``actuators.friction_utilization*``        ↓          0.001
+``actuators.steer_rate*``                  ↓          0.01 rad/s
+``actuators.*`` (torque, power, energy)    ↓          1 (N·m, W, J)
+anything else (``duration_s``, ...)        ↕          1e-6
+=========================================  =========  =========================================
 
 "↓" means smaller is better: a smaller error, less floor, less energy is never a regression.
+"↓ |x|": the magnitude of a signed value (mean error, drift, latency, net energy) is compared.
 "↕": the value is an input of the run (the scenario's reference, the step), so a change either
-way means the case no longer runs what the baseline ran and is flagged.
+way beyond the tolerance means the case no longer runs what the baseline ran and is flagged.
+The floors are a choice: below the smallest differences the shipped suites show between two
+setups of one scenario (RMS Δay 0.009 vs 0.026 m/s² on sumo-reverse-park; floor use in metres;
+torques of 100 N·m, energies of kJ), and above last-digit changes of a platform or library.
 """
 
 from __future__ import annotations
@@ -74,9 +83,11 @@ RULES: tuple[Rule, ...] = (
     Rule("*score*", "lower", 0.005),
     Rule("*false_cue*", "lower", 0.005),
     Rule("tracking.*", "lower", 0.01),
+    Rule("workspace.max_tilt_rad", "lower", 0.001),
     Rule("workspace.*", "lower", 0.01),
     Rule("actuators.energy_net_j", "abs_lower", 1.0),
     Rule("actuators.friction_utilization*", "lower", 0.001),
+    Rule("actuators.steer_rate*", "lower", 0.01),
     Rule("actuators.*", "lower", 1.0),
     Rule("*", "both", 1e-6),
 )
