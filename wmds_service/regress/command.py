@@ -96,6 +96,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         suite = load_suite(resolve_suite(args.suite))
         if args.server is not None:
+            import urllib.parse
+
+            url = urllib.parse.urlsplit(args.server)
+            if url.scheme not in ("http", "https") or not url.netloc:
+                raise SuiteError(args.server, 0, "--server",
+                                 "expected a URL http://HOST:PORT", ("http", "https"))
             tr = [c for c in suite.cases if c.trajectory is not None]
             if tr:
                 raise SuiteError(suite.path, tr[0].line, f"case {tr[0].name}.trajectory",

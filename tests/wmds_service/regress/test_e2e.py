@@ -157,3 +157,20 @@ def test_a_case_that_fails_to_run_exits_3_and_is_an_error_in_junit(
     err = tcs["tj-kin"].find("error")
     assert err is not None and "diverged" in err.get("message", "")
     assert tcs["horizontal8/dynCLC"].find("error") is None
+
+
+def test_a_malformed_server_url_is_bad_input(regress, write_suite):
+    r = regress("--suite", str(write_suite(TINY, "tiny")), "--server", "127.0.0.1:8000")
+    assert r.rc == 2 and "--server: expected a URL http://HOST:PORT" in r.err
+
+
+def test_an_uploaded_trajectory_case_runs_locally(regress, write_suite, tmp_path):
+    rows = ["t_s,ax_m_s2,ay_m_s2,yaw_rate_rad_s"]
+    rows += [f"{0.1 * i:.1f},{0.5 if 10 <= i < 20 else 0.0},0,0" for i in range(31)]
+    (tmp_path / "drive.csv").write_text("\n".join(rows) + "\n")
+    suite = write_suite('[suite]\nname = "t"\n\n[[case]]\ntrajectory = "drive.csv"\n'
+                        'setup = "dynCLC"\nexpect = { "errors.ax.rms" = { max = 0.5 } }\n')
+    r = regress("--suite", str(suite), "--report", str(tmp_path / "rep"), "--jobs", "1")
+    assert r.rc == 0, r
+    assert "drive/dynCLC" in r.out
+    assert (tmp_path / "rep" / "runs" / "drive__dynCLC" / "metrics.json").is_file()
