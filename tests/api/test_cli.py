@@ -30,7 +30,7 @@ def test_help_names_every_command(capsys: pytest.CaptureFixture[str]) -> None:
         main(["--help"])
     assert exit_.value.code == 0
     out = capsys.readouterr().out
-    for name in ("run", "scenarios", "setups", "params", "reproduce", "sweep", "bench",
+    for name in ("run", "scenarios", "setups", "params", "reproduce", "regress", "sweep", "bench",
                  "scenarios-report", "tune", "serve"):
         assert f"    {name} " in out, name
 

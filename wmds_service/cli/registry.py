@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from wmds_service.cli import (
     bench,
     params,
+    regress,
     reproduce,
     run,
     scenarios,
@@ -28,6 +29,7 @@ COMMANDS: tuple[Command, ...] = (
     setups.COMMAND,
     params.COMMAND,
     reproduce.COMMAND,
+    regress.COMMAND,
     sweep.COMMAND,
     bench.COMMAND,
     scenarios_report.COMMAND,

@@ -59,7 +59,7 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
               progress: bool = False) -> list[CaseRun]:
     """Run every case in this machine's sweep pool (``workers`` processes, default: all
     cores); uploaded-trajectory cases run in this process after the pool."""
-    from wmds_service.sweep import SweepJob, run_sweep
+    from wmds_service.studies.sweep import SweepJob, run_sweep
 
     runs = [CaseRun(case=c) for c in suite.cases]
     pool_idx = [i for i, c in enumerate(suite.cases) if c.scenario is not None]

@@ -49,6 +49,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from plant.resources import package_path
+
 EXIT_OK = 0
 EXIT_REGRESSION = 1
 EXIT_BAD_INPUT = 2
@@ -157,9 +159,9 @@ class Suite:
 
 
 def suite_dir() -> Path:
-    """Where the shipped suites live (``scenarios/suites/`` of the checkout): the one place
-    to switch to :mod:`importlib.resources` when the suites become package data."""
-    return Path(__file__).resolve().parents[2] / "scenarios" / "suites"
+    """Where the shipped suites live: ``scenarios/suites/``, package data of the data-only
+    ``scenarios`` package."""
+    return package_path("scenarios", "suites")
 
 
 def shipped_suites() -> list[str]:

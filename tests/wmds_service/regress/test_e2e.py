@@ -138,7 +138,7 @@ def test_an_unreachable_server_exits_3(regress, write_suite):
 
 def test_a_case_that_fails_to_run_exits_3_and_is_an_error_in_junit(
         regress, write_suite, tmp_path, monkeypatch):
-    import wmds_service.sweep as sweep
+    import wmds_service.studies.sweep as sweep
 
     real = sweep.run_one
 

@@ -18,8 +18,8 @@ from wmds_service.regress.suite import (
     shipped_suites,
     suite_dir,
 )
-from wmds_service.reproduce import NOMINAL_C_ALPHA, reproduce_jobs
 from wmds_service.runner import list_scenarios
+from wmds_service.studies.reproduce import NOMINAL_C_ALPHA, reproduce_jobs
 
 HEAD = '''[suite]
 name = "t"
