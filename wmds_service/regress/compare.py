@@ -55,11 +55,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from wmds_service.regress.keys import flatten
 from wmds_service.regress.suite import Bound, Case, Check, Finding
 
 DEFAULT_RTOL = 0.05
-DERIVED_KEYS = ("derived.score", "derived.ay_ref_rms")
-SKIPPED_ROOTS = ("overrides",)  # inputs echoed back, not results
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,26 +99,6 @@ def rule_for(key: str) -> Rule:
     raise AssertionError("the last rule matches every key")
 
 
-def flatten(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, float | bool]:
-    """Numeric and true/false leaves of a metrics document under dotted keys."""
-    out: dict[str, float | bool] = {}
-    for k, v in metrics.items():
-        key = f"{prefix}{k}"
-        if not prefix and k in SKIPPED_ROOTS:
-            continue
-        if isinstance(v, Mapping):
-            out.update(flatten(v, key + "."))
-        elif isinstance(v, list | tuple):
-            for i, item in enumerate(v):
-                if isinstance(item, bool) or isinstance(item, int | float):
-                    out[f"{key}.{i}"] = item if isinstance(item, bool) else float(item)
-        elif isinstance(v, bool):
-            out[key] = v
-        elif isinstance(v, int | float):
-            out[key] = float(v)
-    return out
-
-
 def derived(metrics: Mapping[str, Any], signals: Mapping[str, Sequence[float]] | None,
             ) -> dict[str, float]:
     """The derived keys of a run (``derived.ay_ref_rms`` needs its signals)."""
@@ -138,19 +117,6 @@ def case_values(metrics: Mapping[str, Any],
 
 
 @functools.cache
-def metric_keys() -> dict[str, str]:
-    """Valid metric keys -> ``"number"`` or ``"bool"``: the keys of a 10 ms probe run (with a
-    workspace limit, so the limit keys appear) and the derived keys."""
-    from wmds_service.runner import prepare_job, run_job
-
-    job = prepare_job("standstill", "dynCLC", 0.01, {"workspace.limit_m": 100.0})
-    _, metrics = run_job(job)
-    keys = {k: "bool" if isinstance(v, bool) else "number"
-            for k, v in flatten(metrics).items()}
-    keys.update({k: "number" for k in DERIVED_KEYS})
-    return keys
-
-
 @dataclass(frozen=True, slots=True)
 class Failure:
     """One failed judgement of a case."""

@@ -28,7 +28,7 @@ A suite file::
       { case = "horizontal8/dynCLC", metric = "errors.ay.rms", op = "<", value = 0.5 },
     ]
 
-An expectation names a dotted metric key (see :func:`wmds_service.regress.compare.metric_keys`)
+An expectation names a dotted metric key (see :func:`wmds_service.regress.keys.metric_keys`)
 and any of ``min``, ``max`` (absolute bounds), ``equals`` (booleans such as ``finite``), ``rtol``
 (this key's tolerance against the baseline instead of ``--rtol``) and ``baseline = false``
 (leave this key out of the baseline comparison). A check compares ``case``'s ``metric`` with
@@ -467,7 +467,7 @@ def _finding(r: _Reader, raw: Any, j: int, cases: Mapping[str, Case],
 
 def load_suite(path: Path | str) -> Suite:
     """Read and validate a suite file; every problem raises :class:`SuiteError`."""
-    from wmds_service.regress.compare import metric_keys
+    from wmds_service.regress.keys import metric_keys
 
     path = Path(path)
     try:

@@ -13,12 +13,11 @@ from wmds_service.regress.compare import (
     check_expectations,
     compare_baseline,
     evaluate_finding,
-    flatten,
     judge_case,
-    metric_keys,
     regressed,
     rule_for,
 )
+from wmds_service.regress.keys import flatten, metric_keys
 from wmds_service.regress.suite import Bound, Case, Check, Finding
 from wmds_service.runner import prepare_job, run_job
 
