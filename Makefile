@@ -13,8 +13,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# the product's shape: every SUMO and highway-env scenario x dynCLC and kinOLC, locally on all
+# cores, judged against the shipped baseline (per-scenario table, pass/fail, report path)
 run: $(STAMP)
-	$(VENV)/bin/wmds run --scenario horizontal8 --setup dynCLC --out out/horizontal8-dynCLC
+	$(VENV)/bin/wmds regress --suite urban --report out/regress/urban --junit out/regress/urban/junit.xml
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
