@@ -17,9 +17,11 @@ import numpy as np
 
 from plant.layout import X, Y
 from wmds_service.control.layout import D
+from wmds_service.mcap_bulk import Topic, write_json_mcap
 from wmds_service.simulation import SimulationResult
 
-MCAP_CHUNK_ROWS = 2000  # samples converted to Python rows at a time
+MCAP_CHUNK_ROWS = 500  # samples per MCAP chunk (~0.8 MB of JSON before zstd)
+REFERENCE_ROWS = 2000  # samples converted to Python rows at a time (reference writer)
 PLOT_POINTS = 5000  # samples per line of perception.png
 
 
@@ -109,8 +111,43 @@ def channel_columns(result: SimulationResult) -> dict[str, dict[str, np.ndarray]
     }
 
 
+def mcap_topics(cols: dict[str, dict[str, np.ndarray]]) -> list[Topic]:
+    """The JSON-schema channel of each group: ``t`` (s) and its fields, all numbers."""
+    topics = []
+    for topic, fields in cols.items():
+        schema = {
+            "type": "object",
+            "properties": {"t": {"type": "number", "description": "s"}}
+            | {k: {"type": "number"} for k in fields},
+        }
+        topics.append(Topic(topic=topic, schema_name=topic.strip("/").replace("/", "."),
+                            schema=json.dumps(schema).encode(), fields=tuple(fields)))
+    return topics
+
+
 def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
-    """All signals at full rate, one JSON-schema channel per group (opens in Foxglove)."""
+    """All signals at full rate, one JSON-schema channel per group (opens in Foxglove).
+
+    Every number is written with 9 significant digits, as ``'%.9g'`` prints it (float32
+    values read back exactly), a non-finite one as ``null``. The message records are built
+    chunk by chunk by compiled kernels (:mod:`wmds_service.mcap_bulk`).
+    """
+    path = out_dir / "run.mcap"
+    cols = channel_columns(result)
+    topics = mcap_topics(cols)
+    columns = [v for fields in cols.values() for v in fields.values()]
+    t_ns = np.round(result.t_s * 1e9).astype(np.int64)
+    with atomic_write(path, "wb") as fh:
+        write_json_mcap(fh, topics, columns, result.t_s[:result.n_steps], t_ns[:result.n_steps],
+                        rows_per_chunk=MCAP_CHUNK_ROWS)
+    return path
+
+
+def write_mcap_reference(result: SimulationResult, out_dir: Path) -> Path:
+    """The former writer, one ``mcap.writer.Writer.add_message`` per message (~12 µs each):
+    the independent reference of the tests and benchmarks of :func:`write_mcap`. Same
+    channels and JSON; a channel with a non-finite value is written with ``json.dumps``
+    (shortest repr) instead of 9 digits."""
     from mcap.writer import Writer
 
     path = out_dir / "run.mcap"
@@ -139,8 +176,8 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
         finite = {topic: all(bool(np.isfinite(v).all()) for v in fields.values())
                   for topic, fields in cols.items()}
         order = list(cols)
-        for k0 in range(0, result.n_steps, MCAP_CHUNK_ROWS):
-            k1 = min(result.n_steps, k0 + MCAP_CHUNK_ROWS)
+        for k0 in range(0, result.n_steps, REFERENCE_ROWS):
+            k1 = min(result.n_steps, k0 + REFERENCE_ROWS)
             ts = result.t_s[k0:k1].tolist()
             rows = {topic: np.column_stack([v[k0:k1] for v in cols[topic].values()]).tolist()
                     for topic in order}
