@@ -111,7 +111,7 @@ def redo_exactly(values: np.ndarray, digits: np.ndarray, exponents: np.ndarray,
     """Digits and exponent of the values flagged 1, from Python's correctly rounded
     ``'%.8e'`` (the same 9 digits ``'%.9g'`` prints)."""
     for i in np.flatnonzero(flags == FLAG_REDO):
-        text = "%.8e" % abs(float(values[i]))
+        text = f"{abs(float(values[i])):.8e}"
         mantissa, exp = text.split("e")
         digits[i] = int(mantissa.replace(".", ""))
         exponents[i] = int(exp)
