@@ -344,7 +344,7 @@ def write_json_mcap(fh: IO[bytes], topics: Sequence[Topic], columns: Sequence[np
     prefix = first.end()
 
     # per chunk: fill a buffer (kernels), compress in a thread while the next is built
-    cols64 = [np.asarray(c, dtype=np.float64) for c in columns]
+    cols64 = [np.asarray(c) for c in columns]  # cast chunk by chunk (no float64 copy)
     t64 = np.asarray(t_s, dtype=np.float64)
     log64 = np.asarray(log_ns, dtype=np.int64)
     rows = max(1, int(rows_per_chunk))

@@ -246,10 +246,20 @@ def write_artifacts(
     result: SimulationResult, metrics: dict[str, Any], out_dir: Path, *, mcap: bool = True,
     plots: bool = True,
 ) -> None:
+    """MCAP, plots and metrics.json of a run. The plots are drawn in a thread while the
+    MCAP is written: the MCAP's kernels and zstd run without the GIL, so the two overlap
+    on a second core. matplotlib is imported only when plots are asked for."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    if mcap:
+    if mcap and plots:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wmds-plots") as pool:
+            drawn = pool.submit(write_plots, result, out_dir)
+            write_mcap(result, out_dir)
+            drawn.result()  # a plotting error is raised here, as without the thread
+    elif mcap:
         write_mcap(result, out_dir)
-    if plots:
+    elif plots:
         write_plots(result, out_dir)
     write_metrics(metrics, out_dir)  # last: its presence marks a complete run folder
 
