@@ -379,7 +379,7 @@ def write_json_mcap(fh: IO[bytes], topics: Sequence[Topic], columns: Sequence[np
                            layout.topic_col, channel_ids, log64[k0:k1], k0, buf, base,
                            offsets, tmp)
         index = _message_indexes(channel_ids, log64[k0:k1], offsets[:m])
-        return memoryview(buf[:end]), index, (k0, k1)  # no copy: a new buffer per chunk
+        return buf[:end].data, index, (k0, k1)  # no copy: a new buffer per chunk
 
     def compress(data: memoryview) -> bytes:
         return compressor.compress(data)

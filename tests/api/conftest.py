@@ -21,6 +21,7 @@ from api import Settings, create_app
 
 ROOT = Path(__file__).resolve().parents[2]
 WORKER_MODULE = b"wmds_service.jobs.worker"
+WARM_SERVER_MARK = b"multiprocessing.forkserver"  # command line of a warm job process
 TERMINAL = ("succeeded", "failed", "cancelled")
 
 # A short real run: the paper's figure-eight at 7.1 m/s, cut to a few seconds.
@@ -36,7 +37,9 @@ LONG_JOB = {
 
 
 def worker_pids(marker: str) -> list[int]:
-    """Live (non-zombie) worker processes whose command line contains ``marker``."""
+    """Live (non-zombie) worker processes of ``marker`` (a job id or a data folder): a
+    ``python -m wmds_service.jobs.worker`` whose command line contains it, or a job process
+    forked from the warm server whose working folder (the job's) contains it."""
     pids = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -46,8 +49,17 @@ def worker_pids(marker: str) -> list[int]:
             state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
         except (OSError, IndexError):
             continue
-        if WORKER_MODULE in cmdline and marker.encode() in cmdline and state != "Z":
+        if state == "Z":
+            continue
+        if WORKER_MODULE in cmdline and marker.encode() in cmdline:
             pids.append(int(entry.name))
+        elif WARM_SERVER_MARK in cmdline:
+            try:
+                cwd = os.readlink(entry / "cwd")
+            except OSError:
+                continue
+            if marker in cwd and "/jobs/" in cwd:
+                pids.append(int(entry.name))
     return pids
 
 

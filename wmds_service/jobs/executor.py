@@ -1,7 +1,11 @@
 """Job executor: at most N worker processes at a time, one per job, the rest queued.
 
-Each job runs in ``python -m wmds_service.jobs.worker`` in its own session (process group), so
-a crash, a hang past the time limit or a cancel kills that job's processes and nothing else.
+Each job runs in a process of its own, in its own session (process group), so a crash, a
+hang past the time limit or a cancel kills that job's processes and nothing else. The
+process is forked from the warm fork server (:mod:`wmds_service.processes.warm`, the one
+the sweep uses: the stack imported, the kernels loaded), entry
+:func:`wmds_service.jobs.worker.warm_main`; on a platform without a fork server it is a
+fresh ``python -m wmds_service.jobs.worker``.
 The executor runs on the server's event loop; the store's compare-and-set decides every race
 (a cancel against the worker finishing, the dispatcher against a cancel of a queued job).
 """
@@ -13,6 +17,8 @@ import contextlib
 import functools
 import json
 import logging
+import multiprocessing.connection
+import multiprocessing.process
 import os
 import signal
 from collections.abc import Callable, Mapping, Sequence
@@ -23,8 +29,15 @@ import msgpack  # type: ignore[import-untyped]
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
-from wmds_service.jobs.worker import PARENT_PID_ENV, PART_SUFFIX, STREAM_FILE, WORKER_MODULE
+from wmds_service.jobs.worker import (
+    PARENT_PID_ENV,
+    PART_SUFFIX,
+    STREAM_FILE,
+    WORKER_MODULE,
+    warm_main,
+)
 from wmds_service.processes import start_python
+from wmds_service.processes.warm import ensure_fork_server, has_fork_server, warm_context
 
 log = logging.getLogger(__name__)
 
@@ -41,14 +54,111 @@ def kill_group(pid: int) -> None:
             kill(pid, signal.SIGKILL)
 
 
+WARM_SERVER_MARK = b"multiprocessing.forkserver"  # in the command line of a warm worker
+
+
 def is_worker_of(pid: int, job_id: str) -> bool:
-    """Whether ``pid`` is a live worker process of ``job_id`` (so a reused pid is left alone)."""
+    """Whether ``pid`` is a live worker process of ``job_id`` (so a reused pid is left alone):
+    ``python -m wmds_service.jobs.worker JOB_ID ...``, or a fork of the warm server working
+    in the job's folder (its name is the job id)."""
     try:
-        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        raw = Path(f"/proc/{pid}/cmdline").read_bytes()
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except (OSError, IndexError):
         return False
-    return state != "Z" and WORKER_MODULE.encode() in cmdline and job_id.encode() in cmdline
+    if state == "Z":
+        return False
+    cmdline = raw.split(b"\0")
+    if WORKER_MODULE.encode() in cmdline and job_id.encode() in cmdline:
+        return True
+    if WARM_SERVER_MARK in raw:
+        try:
+            return Path(os.readlink(f"/proc/{pid}/cwd")).name == job_id
+        except OSError:
+            return False
+    return False
+
+
+class _Lifeline:
+    """The server's end of a warm worker's lifeline pipe (``close`` like a stdin pipe)."""
+
+    def __init__(self, conn: multiprocessing.connection.Connection) -> None:
+        self._conn = conn
+
+    def close(self) -> None:
+        self._conn.close()
+
+
+class WarmProcess:
+    """A job process forked from the warm server, with the part of the interface of
+    :class:`asyncio.subprocess.Process` the executor uses (``pid``, ``stdout``, ``stdin``,
+    ``wait``, ``returncode``)."""
+
+    def __init__(self, proc: multiprocessing.process.BaseProcess, stdout: asyncio.StreamReader,
+                 lifeline: multiprocessing.connection.Connection) -> None:
+        assert proc.pid is not None
+        self._proc = proc
+        self.pid: int = proc.pid
+        self.stdout = stdout
+        self.stdin = _Lifeline(lifeline)
+        self._exited: asyncio.Future[None] | None = None
+
+    @classmethod
+    async def start(cls, job_id: str, job_dir: Path) -> WarmProcess:
+        """Fork the job's process from the warm server (started on first use)."""
+        ctx = warm_context()
+        frames_r, frames_w = ctx.Pipe(duplex=False)
+        life_r, life_w = ctx.Pipe(duplex=False)
+        proc = ctx.Process(  # type: ignore[attr-defined]  # not in BaseContext's stubs
+            target=warm_main, args=(job_id, str(job_dir), frames_w, life_r),
+            name=f"wmds-job-{job_id}", daemon=True)
+        # the fork happens in a thread (it waits for the fork server); a cancel meanwhile
+        # lets the start finish and kills what it started
+        started = asyncio.ensure_future(asyncio.to_thread(proc.start))
+        try:
+            await asyncio.shield(started)
+        except BaseException:
+            with contextlib.suppress(Exception):
+                await started
+            if proc.pid is not None:
+                kill_group(proc.pid)
+            for conn in (frames_r, life_w):
+                conn.close()
+            raise
+        finally:
+            frames_w.close()
+            life_r.close()
+        loop = asyncio.get_running_loop()
+        reader = asyncio.StreamReader()
+        pipe = os.fdopen(os.dup(frames_r.fileno()), "rb", buffering=0)
+        frames_r.close()
+        await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(reader), pipe)
+        return cls(proc, reader, life_w)
+
+    @property
+    def returncode(self) -> int | None:
+        """Exit status (negative: killed by that signal), None while running."""
+        return self._proc.exitcode
+
+    async def wait(self) -> int | None:
+        """Wait for the process to end; its exit status."""
+        if self._proc.exitcode is not None:
+            return self._proc.exitcode
+        loop = asyncio.get_running_loop()
+        if self._exited is None:
+            fut: asyncio.Future[None] = loop.create_future()
+            sentinel = self._proc.sentinel
+
+            def ready() -> None:
+                loop.remove_reader(sentinel)
+                if not fut.done():
+                    fut.set_result(None)
+
+            loop.add_reader(sentinel, ready)
+            self._exited = fut
+        await asyncio.shield(self._exited)
+        self._proc.join()  # the status is there: returns at once
+        return self._proc.exitcode
 
 
 def _describe_exit(returncode: int | None) -> str:
@@ -116,7 +226,7 @@ class JobExecutor:
         self.sample_every = sample_every
         self._end_message = end_message
         self._tasks: dict[str, asyncio.Task[None]] = {}
-        self._procs: dict[str, asyncio.subprocess.Process] = {}
+        self._procs: dict[str, asyncio.subprocess.Process | WarmProcess] = {}
         self._wake: asyncio.Event | None = None
         self._dispatcher: asyncio.Task[None] | None = None
 
@@ -125,6 +235,7 @@ class JobExecutor:
     async def start(self) -> None:
         """Reconcile the store with reality, then start dispatching queued jobs."""
         self.recover()
+        await asyncio.to_thread(ensure_fork_server)  # warms up while the first jobs queue
         self._wake = asyncio.Event()
         self._dispatcher = asyncio.create_task(self._dispatch(), name="wmds-dispatcher")
         self.notify()
@@ -202,22 +313,16 @@ class JobExecutor:
 
     async def _run(self, job: Job) -> None:
         job_dir = self.job_dir(job.id)
+        proc: asyncio.subprocess.Process | WarmProcess
         try:
             job_dir.mkdir(parents=True, exist_ok=True)
             config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every}
             (job_dir / "job.json").write_text(json.dumps(config, indent=2))
-            with (job_dir / "worker.log").open("ab") as log_file:
-                # the child imports wmds_service from this tree (installed or not), with
-                # unbuffered output; PARENT_PID_ENV lets it notice a dead server
-                proc = await start_python(
-                    ["-m", WORKER_MODULE, job.id, str(job_dir)],
-                    env_extra={PARENT_PID_ENV: str(os.getpid())},
-                    stdin=asyncio.subprocess.PIPE,
-                    stdout=asyncio.subprocess.PIPE,
-                    stderr=log_file,
-                    start_new_session=True,
-                )
-        except OSError as error:
+            if has_fork_server():
+                proc = await WarmProcess.start(job.id, job_dir)
+            else:
+                proc = await self._start_cold(job.id, job_dir)
+        except Exception as error:  # noqa: BLE001 - the job fails with the reason
             self._finish(job.id, JobStatus.FAILED, error=f"could not start worker: {error}")
             return
         self._procs[job.id] = proc
@@ -251,8 +356,22 @@ class JobExecutor:
                 proc.stdin.close()
         self._conclude(job.id, final, proc.returncode, job_dir)
 
+    async def _start_cold(self, job_id: str, job_dir: Path) -> asyncio.subprocess.Process:
+        """A fresh ``python -m wmds_service.jobs.worker`` (no fork server on this platform)."""
+        with (job_dir / "worker.log").open("ab") as log_file:
+            # the child imports wmds_service from this tree (installed or not), with
+            # unbuffered output; PARENT_PID_ENV lets it notice a dead server
+            return await start_python(
+                ["-m", WORKER_MODULE, job_id, str(job_dir)],
+                env_extra={PARENT_PID_ENV: str(os.getpid())},
+                stdin=asyncio.subprocess.PIPE,
+                stdout=asyncio.subprocess.PIPE,
+                stderr=log_file,
+                start_new_session=True,
+            )
+
     async def _pump(
-        self, job_id: str, proc: asyncio.subprocess.Process
+        self, job_id: str, proc: asyncio.subprocess.Process | WarmProcess
     ) -> Mapping[str, object] | None:
         """Forward frames to the hub until the worker closes its pipe; return its last word."""
         assert proc.stdout is not None

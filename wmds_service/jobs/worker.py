@@ -16,6 +16,7 @@ Files in ``JOB_DIR``: ``job.json`` (input), ``work/`` (the run writes here), ``a
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import json
@@ -261,6 +262,65 @@ def main(argv: list[str] | None = None) -> int:
         channel.send({"type": "error", "message": f"cannot load the simulation: {error}"})
         return 1
     return run_job(job_dir, channel.send, run_to_directory)
+
+
+def warm_main(job_id: str, job_dir: str, frames: Any, lifeline: Any) -> None:
+    """Entry of a job process forked from the warm server (:mod:`wmds_service.processes.warm`).
+
+    The same job as :func:`main`, with the stack already imported: the process becomes the
+    leader of a new session (the executor kills its group), works in ``job_dir`` (how
+    :func:`wmds_service.jobs.executor.is_worker_of` recognises it after a server restart),
+    sends its messages to the ``frames`` pipe, prints to ``job_dir/worker.log``, and kills
+    its group when the server's end of ``lifeline`` closes (the server died) or, through
+    ``PR_SET_PDEATHSIG``, when the fork server dies. Ends the process with the job's exit
+    status.
+
+    Parameters
+    ----------
+    job_id : str
+    job_dir : str
+    frames, lifeline : multiprocessing.connection.Connection
+        Write end of the message pipe; read end of the pipe the server never writes to.
+    """
+    code = 1
+    try:
+        os.setsid()
+        os.chdir(job_dir)
+        log = os.open(Path(job_dir) / "worker.log", os.O_WRONLY | os.O_CREAT | os.O_APPEND,
+                      0o644)
+        os.dup2(log, 1)
+        os.dup2(log, 2)
+        os.close(log)
+        from wmds_service.processes.env import child_env
+
+        os.environ.update(child_env())  # headless SDL, unbuffered, this tree on the path
+        if sys.platform.startswith("linux"):
+            with contextlib.suppress(OSError, AttributeError):
+                ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)
+        channel = _Channel(os.dup(frames.fileno()))
+        frames.close()
+        threading.Thread(target=_watch_lifeline, args=(lifeline,), daemon=True).start()
+        from wmds_service.runner import run_to_directory
+
+        code = run_job(Path(job_dir), channel.send, run_to_directory)
+    except BaseException:  # noqa: BLE001 - reported through the log and the exit status
+        traceback.print_exc()
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            sys.stderr.flush()
+        os._exit(code)
+
+
+def _watch_lifeline(lifeline: Any) -> None:
+    """Block on the server's pipe; at end of file the server is gone: take the group down."""
+    try:
+        while True:
+            lifeline.recv_bytes()
+    except (EOFError, OSError):
+        pass
+    finally:
+        os.killpg(os.getpgrp(), signal.SIGKILL)
 
 
 if __name__ == "__main__":

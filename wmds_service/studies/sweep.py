@@ -114,15 +114,12 @@ def run_one(job: SweepJob) -> dict[str, Any]:
 
 
 def _pool_context() -> multiprocessing.context.BaseContext:
-    """Worker start method: ``forkserver`` where the platform has it (the server preloads
-    :mod:`wmds_service.studies.worker_preload`, and each worker forks from it with the
-    simulation stack imported and the kernels loaded), else ``spawn``. Never plain ``fork``: the
-    parent may have threads or a SUMO simulation open."""
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["wmds_service.studies.worker_preload"])
-        return ctx
-    return multiprocessing.get_context("spawn")
+    """Worker start method: the warm fork server of :mod:`wmds_service.processes.warm` (each
+    worker forks from a process with the simulation stack imported and the kernels loaded),
+    the same that starts the service's job processes."""
+    from wmds_service.processes.warm import warm_context
+
+    return warm_context()
 
 
 def run_sweep(
