@@ -30,7 +30,7 @@ def test_job_runs_in_a_fork_of_the_warm_server(make_client, h: SimpleNamespace) 
     assert Path(os.readlink(f"/proc/{pid}/cwd")).name == job["id"]
     assert is_worker_of(pid, job["id"]) and not is_worker_of(pid, "another-job")
     assert not is_worker_of(ppid, job["id"]), "the fork server is no job's worker"
-    assert client.post(f"/v1/jobs/{job['id']}/cancel").json()["status"] == "cancelled"
+    assert client.delete(f"/v1/jobs/{job['id']}").json()["status"] == "cancelled"
     h.assert_no_workers(job["id"])
     assert Path(f"/proc/{ppid}").exists(), "the fork server outlives a cancelled job"
 
