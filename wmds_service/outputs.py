@@ -202,7 +202,10 @@ def _json_with_null(names: tuple[str, ...], values: tuple[float, ...]) -> bytes:
 
 def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
     """Error CDFs per axis (paper Fig. 11/12), reference vs simulated (Fig. 9/10), path,
-    perceived vehicle vs perceived simulator (``perception.png``)."""
+    perceived vehicle vs perceived simulator (``perception.png``).
+
+    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
+    before the figure is drawn: a third of the plotting time)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -223,7 +226,7 @@ def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
         a.set_ylabel("CDF [%]")
         a.grid(True)
     fig.suptitle(f"{ref.name} / {result.setup.name}: error CDF (eq. 9-11)")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
     paths.append(_save(fig, out_dir / "error_cdf.png"))
     plt.close(fig)
     fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
@@ -235,7 +238,7 @@ def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{ref.name} / {result.setup.name}")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
     paths.append(_save(fig, out_dir / "timeseries.png"))
     plt.close(fig)
     fig, a = plt.subplots(figsize=(5.5, 5.5))
@@ -247,7 +250,7 @@ def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
     a.grid(True)
     a.legend()
     a.set_title(f"hall floor: {ref.name} / {result.setup.name}")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
     paths.append(_save(fig, out_dir / "workspace.png"))
     plt.close(fig)
     paths.append(_perception_plot(plt, result, out_dir / "perception.png"))
@@ -290,7 +293,7 @@ def _perception_plot(plt: Any, result: SimulationResult, path: Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{result.reference.name} / {result.setup.name}: perceived motion "
                  "(otoliths fx, fy; canals roll, pitch, yaw rate)")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
     _save(fig, path)
     plt.close(fig)
     return path
