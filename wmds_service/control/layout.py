@@ -169,4 +169,6 @@ class C(IntEnum):
     KI_V_FULL = 68  # m/s, the ax, ay integral gains scale with speed below this (0: off)
     SPIN_DAMP = 69  # N s/m, wheel-spin damping on the measured longitudinal slip velocity
     SPIN_DAMP_V = 70  # m/s, wheel speed from which the spin damping is faded out
-    N = 71
+    STEER_JERK = 71  # m/s^3, washout on: steer demand force-rate bound m j per wheel (0: off)
+    SIGMA_Y = 72  # m, lateral relaxation length of the tire (the steer bound's slip lag)
+    N = 73

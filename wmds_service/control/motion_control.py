@@ -212,6 +212,25 @@ def solve_slips_mf(
 
 
 @kernel
+def bounded_steer_step(step: float, f_rate: float, f_mag: float, speed: float, f_floor: float,
+                       c_alpha: float, sigma: float, dt: float) -> float:
+    """The steer demand's step [rad] toward the target (``step`` wanted) bounded so that
+    neither way of changing a wheel's force outruns ``f_rate`` [N/s] (issue #11):
+
+    * turning the wheel turns its force ``f_mag`` [N] with it: |F| d(delta)/dt, so the
+      steer demand moves at most f_rate / max(|F|, ``f_floor``) per second;
+    * a wheel left misaligned by Delta while rolling at ``speed`` [m/s] builds lateral force
+      at c_alpha v Delta / sigma (``sigma`` the relaxation length [m]): the lag behind the
+      target stays within f_rate sigma / (c_alpha v), so a rolling wheel follows its
+      velocity (a wheel passing the instantaneous centre) and only a crawling one is slowed.
+    """
+    s_rot = f_rate / max(f_mag, f_floor) * dt
+    lag = abs(step) - f_rate * sigma / (c_alpha * max(speed, 1e-9))
+    s_max = max(s_rot, lag)
+    return min(max(step, -s_max), s_max)
+
+
+@kernel
 def wheel_command(
     c: NDArray[np.float64], tp: NDArray[np.float64], vx: float, vy: float, fx: float,
     fy: float, fz: float, ws: NDArray[np.float64], ws_new: NDArray[np.float64],
@@ -276,7 +295,12 @@ def wheel_command(
         hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
         hy = wv * math.sin(theta + alpha) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
         target = math.atan2(hy, hx)
-    delta_dem = delta_now + wrap_pi(target - delta_now)
+    step = wrap_pi(target - delta_now)
+    j_lim = c[C.STEER_JERK]
+    if j_lim > 0.0 and c[C.WO_ON] != 0.0:
+        step = bounded_steer_step(step, j_lim * c[C.MASS], f_mag, speed, c[C.F_HOLD],
+                                  c[C.C_ALPHA], c[C.SIGMA_Y], c[C.DT])
+    delta_dem = delta_now + step
     f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
     ws_new[WS.DELTA_DEM] = delta_dem
     ws_new[WS.ALPHA_PREV] = alpha * w

@@ -99,6 +99,8 @@ class MotionControl:
     slip_model: int = 0
     spin_damping_n_s_m: float = 2500.0
     spin_damping_speed_m_s: float = 5.0
+    steer_jerk_limit_m_s3: float = 2.0
+    relaxation_length_m: float = 0.33
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -163,7 +165,8 @@ def _validate(p: ControlParams) -> None:
                 "washout.tau_d_s", "mc.cornering_stiffness_n_rad", "mc.friction_limit",
                 "mc.standstill_speed_m_s", "mc.allocation_iterations",
                 "mc.root_tolerance_rad", "mc.discrete_step_rad", "mc.cornering_stiffness_scale",
-                "mc.stop_speed_m_s", "mc.low_speed_m_s", "mc.spin_damping_speed_m_s"):
+                "mc.stop_speed_m_s", "mc.low_speed_m_s", "mc.spin_damping_speed_m_s",
+                "mc.relaxation_length_m"):
         sec, name = key.split(".")
         if getattr(getattr(p, sec), name) <= 0:
             raise ParameterError(key, "must be > 0")
@@ -281,6 +284,8 @@ def build_control_vector(
     c[C.KI_V_FULL] = pi.ki_full_speed_m_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
+    c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
+    c[C.SIGMA_Y] = control.mc.relaxation_length_m
     return c
 
 
