@@ -2,6 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python benchmarks/urban_jerk.py [--setup dynCLC] [--set key=value ...]
                                                            [--scenarios a,b] [--json out.json]
+                                                           [--resolve]
 
 For each SUMO and highway-env scenario: the reference's ``jerk_p99_abs`` (as in
 ``metrics.json``: ``wmds_service.scenarios.path_reference.reference_quality``), the same 2-D
@@ -9,7 +10,14 @@ jerk ``hypot(d ax/dt, d ay/dt)`` (central differences on the step grid) of the s
 ax, ay the driver gets (``SimulationResult.perceived``: the platform's true CG acceleration
 plus the tilt's gravity component), its p99 and max, the target ``2 ref + 1`` and the RMS
 errors of ax, ay and the yaw acceleration (``metrics.error_stats``), all from the
-``simulate()`` result arrays of a default run (``runner.prepare_job`` / ``run_job``).
+``simulate()`` result arrays of a default run (``runner.prepare_job`` / ``run_job``), plus
+``perception.score`` and the false-cue seconds per perception channel (``metrics.json``).
+
+``--resolve`` runs every scenario twice, before (:data:`BEFORE_PARAMS`: every crawl measure
+of issue #11 switched off, which reproduces the code before the jolt work:
+``results/urban_jerk_before.json``) and after (the defaults plus ``--set``), and prints the
+issue's resolve table with the RMS changes against before and the target check
+(jerk p99 <= 2 ref + 1 and every RMS error at most 5 % above before).
 """
 
 from __future__ import annotations
@@ -26,6 +34,11 @@ from wmds_service.scenarios import list_scenarios
 
 JERK_TARGET_FACTOR = 2.0  # issue #11: simulated p99 <= 2 x reference p99 + 1 m/s^3
 JERK_TARGET_OFFSET_M_S3 = 1.0
+RMS_TOLERANCE = 0.05  # issue #11: RMS errors at most 5 % worse than before the jolt work
+PERCEPTION_CHANNELS = ("fx", "fy", "roll_rate", "pitch_rate", "yaw_rate")
+# the crawl measures of issue #11 off: the control chain as before the jolt work
+BEFORE_PARAMS: dict[str, Any] = {"pi.ki_full_speed_m_s": 0.0, "mc.spin_damping_n_s_m": 0.0,
+                                 "mc.steer_jerk_limit_m_s3": 0.0}
 
 
 def planar_jerk(ax: np.ndarray, ay: np.ndarray, dt_s: float) -> np.ndarray:
@@ -56,7 +69,37 @@ def measure(scenario: str, setup: str, params: dict[str, Any]) -> dict[str, Any]
         "rms_ax": e["ax"]["rms"],
         "rms_ay": e["ay"]["rms"],
         "rms_yaw_acc": e["yaw_acc"]["rms"],
+        "perception_score": metrics["perception"]["score"],
+        "false_cue_s": {ch: metrics["perception"][ch]["false_cue_s"]
+                        for ch in PERCEPTION_CHANNELS},
     }
+
+
+RMS_KEYS = ("rms_ax", "rms_ay", "rms_yaw_acc")
+
+
+def resolve_row(before: dict[str, Any], after: dict[str, Any]) -> dict[str, Any]:
+    """One scenario's before/after comparison: RMS changes [fraction] and the target check."""
+    change = {k: after[k] / before[k] - 1.0 if before[k] > 0.0 else 0.0 for k in RMS_KEYS}
+    rms_ok = all(v <= RMS_TOLERANCE for v in change.values())
+    return {"scenario": after["scenario"], "before": before, "after": after,
+            "rms_change": change, "jerk_ok": after["ok"], "rms_ok": rms_ok,
+            "ok": after["ok"] and rms_ok}
+
+
+def print_resolve(rows: list[dict[str, Any]]) -> None:
+    print(f"{'scenario':19s} {'ref p99':>7s} {'p99 before':>10s} {'p99 after':>9s} "
+          f"{'target':>6s} {'d ax':>6s} {'d ay':>6s} {'d yaw':>6s} {'score b/a':>11s} "
+          f"{'false cue s b/a':>15s} ok")
+    for r in rows:
+        b, a, ch = r["before"], r["after"], r["rms_change"]
+        fb = sum(b["false_cue_s"].values())
+        fa = sum(a["false_cue_s"].values())
+        print(f"{r['scenario']:19s} {a['ref_jerk_p99']:7.2f} {b['sim_jerk_p99']:10.2f} "
+              f"{a['sim_jerk_p99']:9.2f} {a['target']:6.2f} {100 * ch['rms_ax']:+5.1f}% "
+              f"{100 * ch['rms_ay']:+5.1f}% {100 * ch['rms_yaw_acc']:+5.1f}% "
+              f"{b['perception_score']:5.1f}/{a['perception_score']:5.1f} "
+              f"{fb:7.1f}/{fa:7.1f} {'yes' if r['ok'] else 'NO'}", flush=True)
 
 
 def _value(text: str) -> Any:
@@ -72,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--scenarios", default="", help="comma-separated (default: all traffic)")
     ap.add_argument("--json", default="", help="write the rows to this file")
+    ap.add_argument("--resolve", action="store_true",
+                    help="before (crawl measures off) and after, the issue's resolve table")
     a = ap.parse_args(argv)
     params: dict[str, Any] = {}
     for kv in a.set:
@@ -80,6 +125,15 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--set expects KEY=VALUE, got {kv!r}")
         params[key] = _value(val)
     names = a.scenarios.split(",") if a.scenarios else traffic_scenarios()
+    if a.resolve:
+        res = [resolve_row(measure(n, a.setup, BEFORE_PARAMS), measure(n, a.setup, params))
+               for n in names]
+        print_resolve(res)
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump({"setup": a.setup, "params": params, "before_params": BEFORE_PARAMS,
+                           "rows": [r["after"] for r in res], "resolve": res}, fh, indent=1)
+        return 0 if all(r["ok"] for r in res) else 1
     rows = []
     print(f"{'scenario':20s} {'ref p99':>8s} {'sim p99':>8s} {'sim max':>8s} {'target':>7s} "
           f"{'ok':>3s} {'rms ax':>7s} {'rms ay':>7s} {'rms yaw':>8s}")
