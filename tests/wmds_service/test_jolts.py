@@ -130,9 +130,9 @@ def test_no_ringing_on_roundabout_after_the_fix() -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="the steer bound (mc.steer_jerk_limit_m_s3) slows the "
-                   "re-alignment and the ay integrator swings more: measured 15-18 s 1.78 "
+                   "re-alignment and the ay integrator swings more: measured 15-18 s 1.65 "
                    "m/s^2 with it, 1.27 without, 2.10 with every crawl measure off; 23-30 s "
-                   "1.12, 0.67, 1.47 (the driver's jerk p99 is lower with it: 7.16 vs 9.62)")
+                   "0.95, 0.67, 1.47 (the driver's jerk p99 is lower with it: 7.33 vs 9.62)")
 def test_roundabout_ay_integrator_swing_between_the_drive_offs() -> None:
     off = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_limit_m_s3": 0}
     r_on, _, _ = _driver_jerk("hwenv-roundabout")
@@ -230,7 +230,7 @@ def test_full_scale_run_is_unchanged_by_the_steer_bound() -> None:
 
 
 def test_steer_bound_brings_roundabout_jerk_within_the_target() -> None:
-    """hwenv-roundabout (dynCLC): measured jerk p99 7.16 m/s^3 with the bound, 9.62 without,
+    """hwenv-roundabout (dynCLC): measured jerk p99 7.33 m/s^3 with the bound, 9.62 without,
     against 2 x reference + 1 = 7.97."""
     result, j_on, metrics = _driver_jerk("hwenv-roundabout")
     _, j_off, _ = _driver_jerk("hwenv-roundabout", {"mc.steer_jerk_limit_m_s3": 0.0})

@@ -297,9 +297,12 @@ def wheel_command(
         target = math.atan2(hy, hx)
     step = wrap_pi(target - delta_now)
     j_lim = c[C.STEER_JERK]
-    if j_lim > 0.0 and c[C.WO_ON] != 0.0:
-        step = bounded_steer_step(step, j_lim * c[C.MASS], f_mag, speed, c[C.F_HOLD],
-                                  c[C.C_ALPHA], c[C.SIGMA_Y], c[C.DT])
+    wl = smoothstep(speed / c[C.V_LOW])
+    if j_lim > 0.0 and c[C.WO_ON] != 0.0 and wl < 1.0:
+        # at a crawl only: faded out (smoothstep) up to mc.low_speed_m_s, eq. (7)/(8) above
+        step_b = bounded_steer_step(step, j_lim * c[C.MASS], f_mag, speed, c[C.F_HOLD],
+                                    c[C.C_ALPHA], c[C.SIGMA_Y], c[C.DT])
+        step = wl * step + (1.0 - wl) * step_b
     delta_dem = delta_now + step
     f_long = f_mag * math.cos(rho - delta_dem)  # eq. (6)
     ws_new[WS.DELTA_DEM] = delta_dem
