@@ -47,7 +47,7 @@ from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
 from plant.sensors import encoder_output, imu_outputs
 from plant.suspension import corner_vertical, sprung_body_acc
-from plant.tire import mf52_forces
+from plant.tire import tire_forces
 from plant.tire_transient import contact_forces, low_speed_fade, transient_slips
 from plant.wheel_unit import drive_unit, steer_unit
 
@@ -163,9 +163,9 @@ def free_rolling_slips(tp: FloatArray, fz: float, vx: float) -> tuple[float, flo
     alpha = 0.0
     h = 1e-7
     for _ in range(30):
-        fx, fy, _ = mf52_forces(tp, fz, kappa, alpha, 0.0, vx)
-        fxk, _, _ = mf52_forces(tp, fz, kappa + h, alpha, 0.0, vx)
-        _, fya, _ = mf52_forces(tp, fz, kappa, alpha + h, 0.0, vx)
+        fx, fy, _ = tire_forces(tp, fz, kappa, alpha, 0.0, vx)
+        fxk, _, _ = tire_forces(tp, fz, kappa + h, alpha, 0.0, vx)
+        _, fya, _ = tire_forces(tp, fz, kappa, alpha + h, 0.0, vx)
         dk = fx / ((fxk - fx) / h) if fxk != fx else 0.0
         da = fy / ((fya - fy) / h) if fya != fy else 0.0
         kappa -= dk

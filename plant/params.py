@@ -70,6 +70,7 @@ class Tire:
     """Tire selection and the plant's wheel-level tire treatment."""
 
     file: str = "wmds_pac2002.tir"
+    inflation_pressure_pa: float = 0.0  # MF 6.x: 0 = the file's INFLPRES
     cornering_stiffness_scale: float = 1.0
     friction_scale: float = 1.0
     wheel_spin_inertia_kg_m2: float = 0.35

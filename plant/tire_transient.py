@@ -1,6 +1,6 @@
 """Tire transients and forces at the contact patch (SPEC §2).
 
-Magic Formula 5.2 (:mod:`plant.tire`) is evaluated on the transient slips kappa', alpha' of a
+The Magic Formula of the tire file (MF 5.2 or MF 6.1 / 6.2, :mod:`plant.tire`) is evaluated on the transient slips kappa', alpha' of a
 first-order relaxation, sigma ds/dt + |Vx| s = slip velocity, updated implicitly: slip stays
 finite at standstill (the tread then acts as a spring). Below ``tire.low_speed_fade_m_s`` an
 extra damping force proportional to the slip velocity fades in (raised cosine) to damp the
@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from plant._jit import kernel
 from plant.layout import P
-from plant.tire import mf52_forces, relaxation_lengths, rolling_resistance_moment
+from plant.tire import tire_forces, tire_relaxation_lengths, tire_rolling_resistance_moment
 
 FloatArray = NDArray[np.float64]
 
@@ -46,7 +46,7 @@ def transient_slips(
     """The transient slips (kappa' [-], alpha' [rad]) after one implicit relaxation step
     from (``kappa_t``, ``alpha_t``), at load ``fz`` [N], contact-point velocity ``vcx, vcy``
     [m/s, wheel frame] and longitudinal slip velocity ``vsx`` = vcx - omega r [m/s]."""
-    sig_k, sig_a = relaxation_lengths(tp, fz)
+    sig_k, sig_a = tire_relaxation_lengths(tp, fz)
     if sig_k < MIN_RELAXATION_M:
         sig_k = MIN_RELAXATION_M
     if sig_a < MIN_RELAXATION_M:
@@ -68,8 +68,8 @@ def contact_forces(
     ``fade`` (:func:`low_speed_fade`) and the load. A lifted wheel (fz = 0) gives nothing."""
     if not fz > 0.0:
         return 0.0, 0.0, 0.0, 0.0
-    fx, fy, mz = mf52_forces(tp, fz, kappa_t, alpha_t, 0.0, vcx)
-    my = rolling_resistance_moment(tp, fz, fx, vcx)
+    fx, fy, mz = tire_forces(tp, fz, kappa_t, alpha_t, 0.0, vcx)
+    my = tire_rolling_resistance_moment(tp, fz, fx, vcx)
     ft0 = p[P.FZ_STATIC]
     load = fz / ft0 if fz < ft0 else 1.0
     w = fade * load

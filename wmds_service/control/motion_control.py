@@ -12,7 +12,7 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
 * longitudinal force: the demanded force projected on the steer direction, eq. (6); drive
   torque M = F_long * r_wheel, eq. (1).
 * MF slip model (``mc.slip_model = 1``, beyond the paper's eq. 4): instead of the linear
-  ``c_alpha * alpha``, the slip angle and slip ratio at which the MF 5.2 tire itself (combined
+  ``c_alpha * alpha``, the slip angle and slip ratio at which the Magic Formula tire itself (combined
   slip, at the estimated wheel load) gives the demanded force: the lateral capacity left by
   the longitudinal force and the tire's saturation are then part of the steer command. Falls
   back to the linear model where the tire cannot give the demand, and when rolling backward.
@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from plant._jit import kernel
 from plant.layout import U, Y
 from plant.smooth import smooth_sign
-from plant.tire import mf52_forces
+from plant.tire import tire_forces
 from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
 from wmds_service.control.layout import CS, WS, C, D, McMode, RootFinder, SlipModel
 
@@ -144,10 +144,10 @@ def solve_slip_angle(
 @kernel
 def _mf_wheel_forces(tp: NDArray[np.float64], fz: float, kappa: float, alpha: float,
                      vx: float) -> tuple[float, float]:
-    """MF 5.2 steady-state force along (x) and to the left of (y) the wheel heading, for a
+    """Magic Formula (any version, :func:`plant.tire.tire_forces`) steady-state force along (x) and to the left of (y) the wheel heading, for a
     wheel turned ``alpha`` counter-clockwise from its velocity: the tire's slip angle is then
     -alpha (the plant's steady transient slip is vcy/|vcx| = -tan(alpha))."""
-    fx, fy, _ = mf52_forces(tp, fz, kappa, -math.tan(alpha), 0.0, vx)
+    fx, fy, _ = tire_forces(tp, fz, kappa, -math.tan(alpha), 0.0, vx)
     return fx, fy
 
 
@@ -156,7 +156,7 @@ def solve_slips_mf(
     tp: NDArray[np.float64], fz: float, f_mag: float, phi: float, speed: float,
     alpha_guess: float, kappa_guess: float, tire_jac: NDArray[np.float64] | None = None,
 ) -> tuple[float, float, bool]:
-    """Slip angle [rad] and slip ratio at which the MF 5.2 tire (combined slip, load ``fz``,
+    """Slip angle [rad] and slip ratio at which the Magic Formula tire (combined slip, load ``fz``,
     rolling forward at ``speed``) gives the force ``f_mag`` at angle ``phi`` to the velocity
     heading: with the wheel turned by alpha, Fx = |F| cos(phi - alpha) along it and
     Fy = |F| sin(phi - alpha) across it. Returns (alpha, kappa, converged).

@@ -19,7 +19,8 @@ from plant.params import (
     replace_dotted,
     section_keys,
 )
-from plant.plant_tire import load_plant_tire
+from plant.plant_tire import is_default_tire, load_file_tire, load_plant_tire
+from plant.tire import cornering_stiffness, rolling_resistance_lever_m
 from plant.resources import package_path
 from wmds_service.control.layout import C, RootFinder, SlipModel, StateSource
 
@@ -207,6 +208,22 @@ def static_loaded_radius_m(plant: PlantParams) -> float:
     return tire.unloaded_radius_m - plant.static_wheel_load_n / tire.vertical_stiffness_n_m
 
 
+def mc_cornering_stiffness_n_rad(control: ControlParams, plant: PlantParams) -> float:
+    """The MC's c_alpha (N/rad, eq. 4) for the tire the plant runs on, times
+    ``mc.cornering_stiffness_scale``.
+
+    The WMDS tire (``tire.file = wmds_pac2002.tir``) keeps ``mc.cornering_stiffness_n_rad``
+    (paper Table 1: 67 kN/rad). Any other file: its cornering stiffness |Kya| (4.E25) at zero
+    camber and the static wheel load, at ``tire.inflation_pressure_pa``, without the plant's
+    LKY scaling (that is what ``mc.cornering_stiffness_scale`` follows).
+    """
+    if is_default_tire(plant):
+        base = control.mc.cornering_stiffness_n_rad
+    else:
+        base = float(cornering_stiffness(load_file_tire(plant), plant.static_wheel_load_n))
+    return base * control.mc.cornering_stiffness_scale
+
+
 def build_control_vector(
     control: ControlParams, plant: PlantParams, setup: Setup, *, full_scale: bool
 ) -> NDArray[np.float64]:
@@ -240,7 +257,7 @@ def build_control_vector(
     c[C.WO_KV] = 1.0 / control.washout.tau_v_s
     c[C.WO_KD] = 1.0 / control.washout.tau_d_s**2
     c[C.DYNAMIC] = 1.0 if setup.dynamic_mc else 0.0
-    c[C.C_ALPHA] = control.mc.cornering_stiffness_n_rad * control.mc.cornering_stiffness_scale
+    c[C.C_ALPHA] = mc_cornering_stiffness_n_rad(control, plant)
     c[C.MU_LIM] = control.mc.friction_limit
     c[C.V_STAND] = control.mc.standstill_speed_m_s
     c[C.F_HOLD] = control.mc.hold_force_n
@@ -270,8 +287,8 @@ def build_control_vector(
     tire = load_plant_tire(plant)
     c[C.R0_TIRE] = tire.unloaded_radius_m
     c[C.K_TIRE] = tire.vertical_stiffness_n_m
-    c[C.RR_COEF] = (tire.unloaded_radius_m * tire.QSY1 if control.mc.rolling_resistance_feedforward
-                    else 0.0)
+    c[C.RR_COEF] = (rolling_resistance_lever_m(tire, plant.static_wheel_load_n)
+                    if control.mc.rolling_resistance_feedforward else 0.0)
     c[C.CLOSED] = 1.0 if setup.closed_loop else 0.0
     pi = control.pi
     c[C.KP_AX], c[C.KP_AY], c[C.KP_YAW] = pi.kp_ax, pi.kp_ay, pi.kp_yaw

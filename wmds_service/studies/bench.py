@@ -10,7 +10,7 @@
 * the whole loop: :func:`wmds_service.simulation.simulate` without metrics or MCAP, best of
   ``repeats``; ``realtime_factor`` = simulated s / wall s (compile excluded);
 * µs per step of each component, each called in a compiled loop (the helpers below call the
-  real kernels) over inputs recorded from that run: the tire (:func:`mf52_forces`, three calls
+  real kernels) over inputs recorded from that run: the tire (:func:`tire_forces`, three calls
   per step), motion control (:func:`controller_step`) and the plant (:func:`plant_step`);
 * outside the timed part: metrics, MCAP writing (time and size), plots, and the peak RSS of a
   fresh subprocess that does only the run (``run_job``: simulate + metrics, full recording),
@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from plant._jit import JIT_ENABLED, kernel, kernel_source_hash
 from plant.model import plant_step
-from plant.tire import mf52_forces
+from plant.tire import tire_forces
 from wmds_service.control.closed_loop import controller_step
 from wmds_service.processes import run_python
 
@@ -58,11 +58,11 @@ _CHILD_CODE = (
 def _tire_loop(
     tp: FloatArray, fz: FloatArray, kappa: FloatArray, alpha: FloatArray, vx: FloatArray,
 ) -> float:
-    """Call :func:`mf52_forces` at every recorded operating point; returns a checksum (so
+    """Call :func:`tire_forces` at every recorded operating point; returns a checksum (so
     the calls cannot be optimised away)."""
     acc = 0.0
     for i in range(fz.shape[0]):
-        fx, fy, mz = mf52_forces(tp, fz[i], kappa[i], alpha[i], 0.0, vx[i])
+        fx, fy, mz = tire_forces(tp, fz[i], kappa[i], alpha[i], 0.0, vx[i])
         acc += fx + fy + mz
     return acc
 
