@@ -23,6 +23,10 @@ ParamKey = Annotated[
 ]
 
 
+# a string parameter value: ``tire.file`` names a shipped tire file (never a path)
+ParamText = Annotated[str, StringConstraints(min_length=1, max_length=128)]
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
@@ -38,10 +42,12 @@ class JobRequest(_Strict):
         le=MAX_DURATION_S,
         description="Simulated duration in s; null runs the scenario's own duration.",
     )
-    params: dict[ParamKey, float] = Field(
+    params: dict[ParamKey, float | ParamText] = Field(
         default_factory=dict,
         max_length=MAX_PARAMS,
-        description="Parameter overrides by dotted key (tire.cornering_stiffness_scale).",
+        description="Parameter overrides by dotted key (tire.cornering_stiffness_scale); "
+        "tire.file takes the name of a shipped tire file, never a path (another name is a "
+        "422 listing the shipped ones).",
         json_schema_extra={"additionalProperties": False},
     )
 
@@ -61,7 +67,7 @@ class JobSpecOut(BaseModel):
     scenario: str
     setup: str
     duration_s: float | None
-    params: dict[str, float]
+    params: dict[str, float | str]
 
 
 class JobOut(BaseModel):

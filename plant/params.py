@@ -27,6 +27,7 @@ class ParameterError(ValueError):
 
     def __init__(self, key: str, message: str, choices: tuple[str, ...] = ()) -> None:
         self.key = key
+        self.message = message
         self.choices = choices
         text = f"parameter '{key}': {message}"
         if choices:

@@ -51,6 +51,16 @@ def is_default_tire(params: PlantParams) -> bool:
     return tire_path(params.tire.file).resolve() == WMDS_TIRE_FILE.resolve()
 
 
+def _line_of(path: str, key: str) -> int | None:
+    """1-based line of ``KEY =`` in a .tir file (for messages), None if absent."""
+    text = Path(path).read_bytes().decode("latin-1")
+    for number, line in enumerate(text.splitlines(), start=1):
+        name, equals, _ = line.partition("=")
+        if equals and name.strip().upper() == key:
+            return number
+    return None
+
+
 @functools.lru_cache(maxsize=32)
 def _read(digest: str, path: str, pressure_pa: float) -> TireParameters:
     # keyed by the file's content (``digest``): an edited file at the same path is read anew
@@ -70,8 +80,9 @@ def _read(digest: str, path: str, pressure_pa: float) -> TireParameters:
     if not lo <= pressure_pa <= hi:
         raise ParameterError(
             "tire.inflation_pressure_pa",
-            f"{pressure_pa:g} Pa is outside the range of {path} (keys PRESMIN, PRESMAX): "
-            f"[{lo:g}, {hi:g}] Pa",
+            f"{pressure_pa:g} Pa is outside the range of {path}: [PRESMIN, PRESMAX] = "
+            f"[{lo:g}, {hi:g}] Pa (line {_line_of(path, 'PRESMIN')}, key PRESMIN; line "
+            f"{_line_of(path, 'PRESMAX')}, key PRESMAX)",
         )
     try:
         return with_inflation_pressure(tire, pressure_pa)
@@ -92,7 +103,8 @@ def _load(digest: str, path: str, pressure_pa: float, ky_scale: float,
 
 def _key(params: PlantParams) -> tuple[str, str, float]:
     path = tire_path(params.tire.file)
-    return hashlib.sha256(path.read_bytes()).hexdigest(), str(path), params.tire.inflation_pressure_pa
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    return digest, str(path), params.tire.inflation_pressure_pa
 
 
 def load_file_tire(params: PlantParams) -> TireParameters:

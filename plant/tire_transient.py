@@ -1,10 +1,10 @@
 """Tire transients and forces at the contact patch (SPEC §2).
 
-The Magic Formula of the tire file (MF 5.2 or MF 6.1 / 6.2, :mod:`plant.tire`) is evaluated on the transient slips kappa', alpha' of a
-first-order relaxation, sigma ds/dt + |Vx| s = slip velocity, updated implicitly: slip stays
-finite at standstill (the tread then acts as a spring). Below ``tire.low_speed_fade_m_s`` an
-extra damping force proportional to the slip velocity fades in (raised cosine) to damp the
-tread mode.
+The Magic Formula of the tire file (MF 5.2 or MF 6.1 / 6.2, :mod:`plant.tire`) is evaluated
+on the transient slips kappa', alpha' of a first-order relaxation, sigma ds/dt + |Vx| s =
+slip velocity, updated implicitly: slip stays finite at standstill (the tread then acts as a
+spring). Below ``tire.low_speed_fade_m_s`` an extra damping force proportional to the slip
+velocity fades in (raised cosine) to damp the tread mode.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ from plant.params import (
     load_plant_params,
 )
 from plant.params import parameter_keys as plant_keys
+from plant.plant_tire import load_plant_tire, shipped_tires
 from wmds_service.control.layout import D
 from wmds_service.control.params import (
     CONTROL_SECTIONS,
@@ -117,9 +118,23 @@ class _Resolved:
     workspace_limit_m: float | None
 
 
+def _check_tire(plant: PlantParams, allow_tire_paths: bool) -> None:
+    """``tire.file`` must be a shipped tire unless paths are allowed (command line), and the
+    file must read: its errors name the file, line and key (``params.tire.file``)."""
+    name = plant.tire.file
+    if not allow_tire_paths and name not in shipped_tires():
+        raise InputError("params.tire.file",
+                         f"'{name}' is not a shipped tire (a job names a tire file of "
+                         "plant/tire/data, never a path)", shipped_tires())
+    try:
+        load_plant_tire(plant)
+    except ParameterError as exc:
+        raise InputError(f"params.{exc.key}", exc.message, exc.choices) from exc
+
+
 def _resolve_parameters(
     cueing_on_by_default: bool, setup: str, duration_s: float | None,
-    params: Mapping[str, Any],
+    params: Mapping[str, Any], allow_tire_paths: bool = False,
 ) -> _Resolved:
     """Check the setup, duration and overrides; resolve plant and control parameters."""
     get_setup(setup)
@@ -137,6 +152,7 @@ def _resolve_parameters(
         control = load_control_params(overrides=control_o)
     except ParameterError as exc:
         raise InputError(f"params.{exc.key}", str(exc), exc.choices) from exc
+    _check_tire(plant, allow_tire_paths)
     limit = run_o.get("workspace.limit_m")
     if limit is not None and not (isinstance(limit, int | float) and limit > 0):
         raise InputError("params.workspace.limit_m", f"must be > 0, got {limit!r}")
@@ -145,14 +161,16 @@ def _resolve_parameters(
 
 def prepare_job(
     scenario: str, setup: str, duration_s: float | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | None = None, *, allow_tire_paths: bool = False,
 ) -> JobConfig:
     """Validate a job on a library scenario and resolve its parameters; bad input raises
     :class:`InputError`. Only library names are accepted (a job request never names a
-    file of the server)."""
+    file of the server): ``tire.file`` must be a shipped tire unless ``allow_tire_paths``
+    (the command line's own files)."""
     info = get_scenario(scenario)
     params = dict(params or {})
-    r = _resolve_parameters(info.cueing_on_by_default, setup, duration_s, params)
+    r = _resolve_parameters(info.cueing_on_by_default, setup, duration_s, params,
+                            allow_tire_paths)
     return JobConfig(scenario=info, setup_name=setup, plant=r.plant, control=r.control,
                      duration_s=duration_s, overrides=params,
                      workspace_limit_m=r.workspace_limit_m, spec=scenario)
@@ -160,13 +178,14 @@ def prepare_job(
 
 def prepare_trajectory_job(
     path: Path, setup: str, duration_s: float | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | None = None, *, allow_tire_paths: bool = False,
 ) -> tuple[JobConfig, ReferenceMotion]:
     """A job on an uploaded trajectory file (CSV or MCAP), source ``file``: cueing on by
     default, as for traffic scenarios. Bad files raise :class:`InputError` naming the file
     and line. The scenario is named ``file:<file name>`` in the metrics and outputs."""
     params = dict(params or {})
-    r = _resolve_parameters(FILE_SOURCE.cueing_on_by_default, setup, duration_s, params)
+    r = _resolve_parameters(FILE_SOURCE.cueing_on_by_default, setup, duration_s, params,
+                            allow_tire_paths)
     spec = file_spec(Path(path))
     ref = resolve(spec, allow_files=True).reference(r.plant.solver.dt_s)
     if duration_s is not None and duration_s < ref.duration_s:
@@ -179,10 +198,10 @@ def prepare_trajectory_job(
 
 def validate_job(
     scenario: str, setup: str, duration_s: float | None = None,
-    params: Mapping[str, Any] | None = None,
+    params: Mapping[str, Any] | None = None, *, allow_tire_paths: bool = False,
 ) -> None:
     """Raise :class:`InputError` if the job is invalid (names, keys, values)."""
-    prepare_job(scenario, setup, duration_s, params)
+    prepare_job(scenario, setup, duration_s, params, allow_tire_paths=allow_tire_paths)
 
 
 def job_reference(job: JobConfig, seed: int = 0) -> ReferenceMotion:

@@ -16,6 +16,7 @@ from wmds_service.cli import (
     scenarios_report,
     setups,
     sweep,
+    tire_study,
     tune,
 )
 from wmds_service.cli.command import Command
@@ -31,6 +32,7 @@ COMMANDS: tuple[Command, ...] = (
     reproduce.COMMAND,
     regress.COMMAND,
     sweep.COMMAND,
+    tire_study.COMMAND,
     bench.COMMAND,
     scenarios_report.COMMAND,
     tune.COMMAND,

@@ -54,10 +54,11 @@ def run(args: argparse.Namespace) -> int:
     params = parse_set(args.set)
     if args.trajectory is not None:
         job, ref = prepare_trajectory_job(Path(args.trajectory), args.setup, args.duration,
-                                          params)
+                                          params, allow_tire_paths=True)
         result, metrics = run_job(job, reference=ref, seed=args.seed)
     else:
-        job = prepare_job(args.scenario, args.setup, args.duration, params)
+        job = prepare_job(args.scenario, args.setup, args.duration, params,
+                          allow_tire_paths=True)
         result, metrics = run_job(job, seed=args.seed)
     out = Path(args.out)
     write_artifacts(result, metrics, out, mcap=not args.no_mcap)

@@ -14,7 +14,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True, help="comma-separated scenario names")
     p.add_argument("--setup", default="dynCLC", help="comma-separated setups")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
-                   help="grid axis (repeatable), e.g. tire.cornering_stiffness_scale=0.6,1")
+                   help="grid axis (repeatable), e.g. tire.cornering_stiffness_scale=0.6,1 or "
+                        "tire.file=a.tir,b.tir")
     p.add_argument("--duration", type=float, default=None, help="run only the first N s")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     p.add_argument("--out", required=True, help="output folder")
@@ -27,9 +28,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     grid = parse_grid(args.set)
     jobs = expand_grid(args.scenario.split(","), args.setup.split(","), grid,
-                       duration_s=args.duration, out_root=out)
+                       duration_s=args.duration, out_root=out, allow_tire_paths=True)
     for job in jobs:  # fail fast on names and keys, before starting workers
-        validate_job(job.scenario, job.setup, job.duration_s, job.params)
+        validate_job(job.scenario, job.setup, job.duration_s, job.params, allow_tire_paths=True)
     t0 = time.perf_counter()
     rows = run_sweep(jobs, workers=args.workers)
     wall = time.perf_counter() - t0

@@ -12,9 +12,9 @@ steer angle is taken, so a reversal of motion never asks for a half turn of the 
 * longitudinal force: the demanded force projected on the steer direction, eq. (6); drive
   torque M = F_long * r_wheel, eq. (1).
 * MF slip model (``mc.slip_model = 1``, beyond the paper's eq. 4): instead of the linear
-  ``c_alpha * alpha``, the slip angle and slip ratio at which the Magic Formula tire itself (combined
-  slip, at the estimated wheel load) gives the demanded force: the lateral capacity left by
-  the longitudinal force and the tire's saturation are then part of the steer command. Falls
+  ``c_alpha * alpha``, the slip angle and slip ratio at which the Magic Formula tire itself
+  (combined slip, at the estimated wheel load) gives the demanded force: the lateral capacity
+  left by the longitudinal force and the tire's saturation are then part of the steer command. Falls
   back to the linear model where the tire cannot give the demand, and when rolling backward.
 * near standstill (|v_i| < v_stand) no lateral force is possible: the steer target blends
   (smoothstep in |v_i|) from the velocity heading toward the demanded force direction (the
@@ -144,7 +144,8 @@ def solve_slip_angle(
 @kernel
 def _mf_wheel_forces(tp: NDArray[np.float64], fz: float, kappa: float, alpha: float,
                      vx: float) -> tuple[float, float]:
-    """Magic Formula (any version, :func:`plant.tire.tire_forces`) steady-state force along (x) and to the left of (y) the wheel heading, for a
+    """Magic Formula (any version, :func:`plant.tire.tire_forces`) steady-state force along
+    (x) and to the left of (y) the wheel heading, for a
     wheel turned ``alpha`` counter-clockwise from its velocity: the tire's slip angle is then
     -alpha (the plant's steady transient slip is vcy/|vcx| = -tan(alpha))."""
     fx, fy, _ = tire_forces(tp, fz, kappa, -math.tan(alpha), 0.0, vx)

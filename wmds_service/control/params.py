@@ -20,8 +20,8 @@ from plant.params import (
     section_keys,
 )
 from plant.plant_tire import is_default_tire, load_file_tire, load_plant_tire
-from plant.tire import cornering_stiffness, rolling_resistance_lever_m
 from plant.resources import package_path
+from plant.tire import cornering_stiffness, rolling_resistance_lever_m
 from wmds_service.control.layout import C, RootFinder, SlipModel, StateSource
 
 DEFAULT_CONTROL_FILE = package_path("wmds_service", "data", "control_default.toml")

@@ -54,14 +54,15 @@ class JobSpec:
         Control setup (``kinOLC``, ``dynOLC``, ``kinCLC``, ``dynCLC``).
     duration_s : float or None
         Simulated duration in s; None runs the scenario's own duration.
-    params : mapping of str to float
-        Dotted parameter keys to values (``tire.cornering_stiffness_scale``).
+    params : mapping of str to float or str
+        Dotted parameter keys to values (``tire.cornering_stiffness_scale``; a string for
+        ``tire.file``, a shipped tire name).
     """
 
     scenario: str
     setup: str
     duration_s: float | None = None
-    params: Mapping[str, float] = field(default_factory=dict)
+    params: Mapping[str, float | str] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, object]:
         """The spec as plain JSON-able values, parameter keys sorted."""
@@ -69,7 +70,7 @@ class JobSpec:
             "scenario": self.scenario,
             "setup": self.setup,
             "duration_s": None if self.duration_s is None else float(self.duration_s),
-            "params": {key: float(self.params[key]) for key in sorted(self.params)},
+            "params": {key: _param(self.params[key]) for key in sorted(self.params)},
         }
 
     @classmethod
@@ -82,7 +83,7 @@ class JobSpec:
             scenario=str(data["scenario"]),
             setup=str(data["setup"]),
             duration_s=None if duration is None else float(duration),  # type: ignore[arg-type]
-            params={str(k): float(v) for k, v in params.items()},
+            params={str(k): _param(v) for k, v in params.items()},
         )
 
     def fingerprint(self) -> str:
@@ -127,3 +128,8 @@ class Job:
     error: str | None = None
     summary: Mapping[str, float] | None = None
     pid: int | None = None
+
+
+def _param(value: object) -> float | str:
+    """A parameter value as stored: a string (``tire.file``) as it is, anything else a float."""
+    return value if isinstance(value, str) else float(value)  # type: ignore[arg-type]

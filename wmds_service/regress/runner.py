@@ -71,6 +71,7 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
         assert c.scenario is not None
         jobs.append(SweepJob(scenario=c.scenario, setup=c.setup, params=dict(c.params),
                              duration_s=c.duration_s, keep_signals=SIGNAL_EVERY,
+                             allow_tire_paths=True,
                              out_dir=None if out is None else str(out)))
     rows = run_sweep(jobs, workers=workers, progress=progress) if jobs else []
     for i, row in zip(pool_idx, rows, strict=True):
@@ -94,7 +95,8 @@ def _run_trajectory(r: CaseRun, report_dir: Path | None) -> None:
     assert c.trajectory is not None
     t0 = time.monotonic()
     try:
-        job, ref = prepare_trajectory_job(c.trajectory, c.setup, c.duration_s, c.params)
+        job, ref = prepare_trajectory_job(c.trajectory, c.setup, c.duration_s, c.params,
+                                          allow_tire_paths=True)
         result, metrics = run_job(job, reference=ref)
     except (ValueError, RuntimeError, OSError) as exc:
         r.error = f"{type(exc).__name__}: {exc}"
@@ -229,7 +231,8 @@ class ServerClient:
 
 def _job_body(c: Case) -> dict[str, Any]:
     body: dict[str, Any] = {"scenario": c.scenario, "setup": c.setup,
-                            "params": {k: float(v) for k, v in c.params.items()}}
+                            "params": {k: v if isinstance(v, str) else float(v)
+                                       for k, v in c.params.items()}}
     if c.duration_s is not None:
         body["duration_s"] = c.duration_s
     return body

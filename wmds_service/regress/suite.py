@@ -15,7 +15,8 @@ A suite file::
     scenario = "sumo-right-turn"          # or trajectory = "drive.csv" (relative to the file)
     setup = "dynCLC"
     duration_s = 45.0                     # optional [s]
-    params = { "tire.cornering_stiffness_scale" = 0.6 }
+    params = { "tire.cornering_stiffness_scale" = 0.6 }   # numbers; tire.file a string:
+                                          # a shipped tire or a path relative to the file
     expect = { "errors.ay.rms" = { max = 0.3 }, "workspace.max_distance_m" = { rtol = 0.1 } }
 
     [[finding]]                           # optional: relations between cases (paper findings)
@@ -57,6 +58,7 @@ EXIT_BAD_INPUT = 2
 EXIT_INFRA = 3
 
 SUITE_KEYS = ("name", "description", "duration_s", "expect")
+STRING_PARAMS = ("tire.file",)  # the case parameters that take a string
 CASE_KEYS = ("name", "scenario", "trajectory", "setup", "duration_s", "params", "expect")
 BOUND_KEYS = ("min", "max", "equals", "rtol", "baseline")
 FINDING_KEYS = ("id", "rule", "mode", "checks", "known_failure")
@@ -106,7 +108,7 @@ class Case:
     scenario: str | None = None
     trajectory: Path | None = None
     duration_s: float | None = None
-    params: Mapping[str, float] = field(default_factory=dict)
+    params: Mapping[str, float | str] = field(default_factory=dict)
     expect: Mapping[str, Bound] = field(default_factory=dict)
     line: int = 0
 
@@ -115,7 +117,8 @@ class Case:
         return {"scenario": self.scenario,
                 "trajectory": None if self.trajectory is None else self.trajectory.name,
                 "setup": self.setup, "duration_s": self.duration_s,
-                "params": dict(sorted(self.params.items()))}
+                "params": {k: Path(v).name if isinstance(v, str) else v
+                           for k, v in sorted(self.params.items())}}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -352,6 +355,16 @@ def _bounds(r: _Reader, raw: Any, path: tuple[Any, ...], prefix: str,
     return out
 
 
+def _tire_file(r: _Reader, value: str) -> str:
+    """``tire.file`` of a case: a shipped tire name as it is, else a path relative to the
+    suite file."""
+    from plant.plant_tire import shipped_tires
+
+    if value in shipped_tires():
+        return value
+    return str((r.path.parent / value).resolve())
+
+
 def _case(r: _Reader, raw: Any, i: int, defaults: Mapping[str, Any],
           keys: Mapping[str, str]) -> Case:
     from wmds_service.errors import InputError
@@ -392,17 +405,20 @@ def _case(r: _Reader, raw: Any, i: int, defaults: Mapping[str, Any],
     if duration is not None:
         duration = r.number(duration, path + ("duration_s",), f"case[{i}].duration_s")
     params_raw = r.table(c.get("params", {}), path + ("params",), f"case[{i}].params")
-    params: dict[str, float] = {}
+    params: dict[str, float | str] = {}
     for k, v in params_raw.items():
-        params[k] = r.number(v, path + ("params", k), f"case[{i}].params.{k}")
+        if k in STRING_PARAMS and isinstance(v, str):
+            params[k] = _tire_file(r, v)
+        else:
+            params[k] = r.number(v, path + ("params", k), f"case[{i}].params.{k}")
     try:
         if scenario is not None:
-            prepare_job(scenario, setup, duration, params)
+            prepare_job(scenario, setup, duration, params, allow_tire_paths=True)
         else:
             from wmds_service.runner import prepare_trajectory_job
 
             assert trajectory is not None
-            prepare_trajectory_job(trajectory, setup, duration, params)
+            prepare_trajectory_job(trajectory, setup, duration, params, allow_tire_paths=True)
     except InputError as exc:
         fld = exc.field
         kp = path + (("params", fld[len("params."):]) if fld.startswith("params.") else (fld,))

@@ -41,27 +41,37 @@ class SweepJob:
     out_dir: str | None = None  # where to write this run's metrics.json (None: nowhere)
     keep_signals: int = 0  # >0: return ref/sim signals decimated by this factor (reports)
     plots: bool = False  # also write the run's PNG plots into out_dir
+    allow_tire_paths: bool = False  # tire.file may be a path (command line), not only shipped
 
 
 def expand_grid(
     scenarios: Sequence[str], setups: Sequence[str], grid: Mapping[str, Sequence[Any]],
     *, fixed: Mapping[str, Any] | None = None, duration_s: float | None = None,
-    out_root: Path | None = None,
+    out_root: Path | None = None, allow_tire_paths: bool = False,
 ) -> list[SweepJob]:
-    """Every combination of scenario, setup and grid values (keys in ``grid`` order)."""
+    """Every combination of scenario, setup and grid values (keys in ``grid`` order). A
+    string value that is a path (``tire.file=/x/a.tir``) names its run folder by the file name."""
     keys = list(grid)
     jobs = []
     for sc, st, values in itertools.product(scenarios, setups,
                                             itertools.product(*(grid[k] for k in keys))):
         params = dict(fixed or {})
         params.update(zip(keys, values, strict=True))
-        tag = "_".join(f"{k.split('.')[-1]}={v}" for k, v in zip(keys, values, strict=True))
+        tag = "_".join(f"{k.split('.')[-1]}={_tag_value(v)}"
+                       for k, v in zip(keys, values, strict=True))
         out = None
         if out_root is not None:
             out = str(out_root / "runs" / f"{sc}__{st}" / (tag or "default"))
         jobs.append(SweepJob(scenario=sc, setup=st, params=params, duration_s=duration_s,
-                             out_dir=out))
+                             out_dir=out, allow_tire_paths=allow_tire_paths))
     return jobs
+
+
+def _tag_value(v: Any) -> str:
+    """A grid value as part of a folder name: a path by its file name (no separators)."""
+    if isinstance(v, str):
+        return Path(v).name.replace(os.sep, "_") or "_"
+    return str(v)
 
 
 def headline(metrics: Mapping[str, Any]) -> dict[str, float]:
@@ -84,7 +94,8 @@ def run_one(job: SweepJob) -> dict[str, Any]:
     row: dict[str, Any] = {"scenario": job.scenario, "setup": job.setup,
                            "params": dict(job.params), "pid": os.getpid()}
     try:
-        cfg = prepare_job(job.scenario, job.setup, job.duration_s, job.params)
+        cfg = prepare_job(job.scenario, job.setup, job.duration_s, job.params,
+                          allow_tire_paths=job.allow_tire_paths)
         result, metrics = run_job(cfg)
     except (InputError, ValueError, RuntimeError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"
