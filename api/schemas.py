@@ -5,15 +5,24 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from datetime import datetime
-from typing import Annotated
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ModelWrapValidatorHandler,
+    PrivateAttr,
+    StringConstraints,
+    model_validator,
+)
 
 from wmds_service.jobs import ArtifactInfo, Job, JobSpec, JobStatus
 from wmds_service.scenarios.base import ScenarioInfo
 
 MAX_DURATION_S = 3600.0
 MAX_PARAMS = 64
+TIRE_FILE_KEY = "tire.file"  # the parameter that takes a string
 
 ParamKey = Annotated[
     str,
@@ -21,10 +30,6 @@ ParamKey = Annotated[
         pattern=r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+$", max_length=128
     ),
 ]
-
-
-# a string parameter value: ``tire.file`` names a shipped tire file (never a path)
-ParamText = Annotated[str, StringConstraints(min_length=1, max_length=128)]
 
 
 class _Strict(BaseModel):
@@ -42,22 +47,44 @@ class JobRequest(_Strict):
         le=MAX_DURATION_S,
         description="Simulated duration in s; null runs the scenario's own duration.",
     )
-    params: dict[ParamKey, float | ParamText] = Field(
+    params: dict[ParamKey, float] = Field(
         default_factory=dict,
         max_length=MAX_PARAMS,
         description="Parameter overrides by dotted key (tire.cornering_stiffness_scale); "
-        "tire.file takes the name of a shipped tire file, never a path (another name is a "
-        "422 listing the shipped ones).",
+        "The one string value: tire.file, the name of a shipped tire file, never a path "
+        "(another name is a 422 listing the shipped ones).",
         json_schema_extra={"additionalProperties": False},
     )
 
+    _tire_file: str | None = PrivateAttr(default=None)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _string_tire_file(cls, data: Any, handler: ModelWrapValidatorHandler[JobRequest]
+                          ) -> JobRequest:
+        # params are numbers, except a string tire.file (checked against the shipped tires
+        # by the service: 422 with the choices); every other string stays a float_type error
+        tire_file = None
+        if isinstance(data, dict) and isinstance(data.get("params"), dict):
+            value = data["params"].get(TIRE_FILE_KEY)
+            if isinstance(value, str):
+                tire_file = value
+                data = {**data, "params": {k: v for k, v in data["params"].items()
+                                           if k != TIRE_FILE_KEY}}
+        model = handler(data)
+        model._tire_file = tire_file
+        return model
+
     def to_spec(self) -> JobSpec:
         """The domain value."""
+        params: dict[str, float | str] = dict(self.params)
+        if self._tire_file is not None:
+            params[TIRE_FILE_KEY] = self._tire_file
         return JobSpec(
             scenario=self.scenario,
             setup=self.setup,
             duration_s=self.duration_s,
-            params=dict(self.params),
+            params=params,
         )
 
 

@@ -31,7 +31,8 @@ from plant.params import (
     load_plant_params,
 )
 from plant.params import parameter_keys as plant_keys
-from plant.plant_tire import load_plant_tire, shipped_tires
+from plant.plant_tire import load_plant_tire
+from plant.plant_tire import shipped_tires as _shipped_tires
 from wmds_service.control.layout import D
 from wmds_service.control.params import (
     CONTROL_SECTIONS,
@@ -58,6 +59,11 @@ RUN_KEYS = ("workspace.limit_m",)
 
 def list_scenarios() -> list[ScenarioInfo]:
     return _list_scenarios()
+
+
+def shipped_tires() -> tuple[str, ...]:
+    """The tire files a job may name (``tire.file``)."""
+    return _shipped_tires()
 
 
 def list_setups() -> list[str]:
@@ -125,7 +131,7 @@ def _check_tire(plant: PlantParams, allow_tire_paths: bool) -> None:
     if not allow_tire_paths and name not in shipped_tires():
         raise InputError("params.tire.file",
                          f"'{name}' is not a shipped tire (a job names a tire file of "
-                         "plant/tire/data, never a path)", shipped_tires())
+                         "plant/tire/data, never a path)", _shipped_tires())
     try:
         load_plant_tire(plant)
     except ParameterError as exc:

@@ -343,6 +343,57 @@ def test_unknown_parameter_key_is_named(client: TestClient) -> None:
     assert detail["choices"], "valid parameter keys expected"
 
 
+def test_tire_file_names_a_shipped_tire_never_a_path(client: TestClient) -> None:
+    shipped = list(runner.shipped_tires())
+    for value in ("/etc/passwd", "../data/wmds_pac2002.tir", "plant/tire/data/wmds_pac2002.tir",
+                  "nope.tir"):
+        response = client.post("/v1/jobs", json={**GOOD, "params": {"tire.file": value}})
+        assert response.status_code == 422, (value, response.text)
+        (detail,) = response.json()["detail"]
+        assert detail["field"] == "params.tire.file"
+        assert detail["choices"] == shipped
+    # only tire.file takes a string; a number for it is named too
+    response = client.post("/v1/jobs", json={**GOOD, "params": {"tire.friction_scale": "x"}})
+    assert response.status_code == 422
+    assert response.json()["detail"][0]["field"] == "params.tire.friction_scale"
+    assert response.json()["detail"][0]["type"] == "float_type"
+    for value in ("", 1.0):
+        response = client.post("/v1/jobs", json={**GOOD, "params": {"tire.file": value}})
+        assert response.status_code == 422
+        assert response.json()["detail"][0]["field"] == "params.tire.file"
+    response = client.post("/v1/jobs", json={**GOOD, "params": {
+        "tire.file": "MagicFormula61_Parameters.tir", "tire.inflation_pressure_pa": 1e6}})
+    assert response.status_code == 422
+    (detail,) = response.json()["detail"]
+    assert detail["field"] == "params.tire.inflation_pressure_pa"
+    assert "PRESMAX" in detail["msg"]
+
+
+def test_a_job_on_a_shipped_mf61_tire_runs(client: TestClient, h: SimpleNamespace) -> None:
+    body = {**GOOD, "duration_s": 1.0,
+            "params": {"tire.file": "MagicFormula61_Parameters.tir",
+                       "tire.inflation_pressure_pa": 220000.0}}
+    response = client.post("/v1/jobs", json=body)
+    assert response.status_code == 201, response.text
+    assert response.json()["spec"]["params"]["tire.file"] == "MagicFormula61_Parameters.tir"
+    job = h.wait_status(client, response.json()["id"], timeout_s=90)
+    assert job["status"] == "succeeded", job
+    metrics = client.get(f"/v1/jobs/{job['id']}/metrics").json()
+    assert metrics["overrides"]["tire.file"] == "MagicFormula61_Parameters.tir"
+    assert metrics["finite"] is True
+
+
+def test_a_tire_file_param_round_trips_through_the_spec() -> None:
+    from api.schemas import JobRequest
+
+    req = JobRequest.model_validate({**GOOD, "params": {
+        "tire.file": "MagicFormula62_Parameters.tir", "tire.friction_scale": 1}})
+    spec = req.to_spec()
+    assert spec.params == {"tire.file": "MagicFormula62_Parameters.tir",
+                           "tire.friction_scale": 1.0}
+    assert JobSpec.from_dict(spec.to_dict()) == spec
+
+
 def test_body_size_limit_is_413(client: TestClient) -> None:
     big = {**GOOD, "scenario": "x" * 70_000}
     response = client.post("/v1/jobs", json=big)

@@ -255,7 +255,7 @@ def _bar_figure(records: Sequence[Mapping[str, Any]], tires: Sequence[StudyTire]
 
     cases = sorted({r["case"] for r in records})
     width = 0.8 / max(len(tires), 1)
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.45 * len(cases) * max(len(tires), 1) * 0.5), 4.5))
+    fig, ax = plt.subplots(figsize=(min(16.0, max(6.0, 0.55 * len(cases))), 4.8))
     x = np.arange(len(cases))
     for i, t in enumerate(tires):
         by_case = {r["case"]: r for r in records if r["tire"] == t.label}

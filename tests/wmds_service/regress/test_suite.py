@@ -216,3 +216,31 @@ def test_shipped_baselines_belong_to_their_suite_and_match_its_cases(name):
 
 def test_suite_dir_is_next_to_the_scenarios():
     assert suite_dir() == Path(__file__).resolve().parents[3] / "scenarios" / "suites"
+
+
+def test_a_case_names_a_tire_shipped_or_relative_to_the_suite(write_suite, tmp_path):
+    src = Path(__file__).resolve().parents[2] / "data" / "MagicFormula61_Parameters.tir"
+    (tmp_path / "tires").mkdir()
+    (tmp_path / "tires" / "mine.tir").write_bytes(src.read_bytes())
+    path = write_suite(HEAD + 'params = { "tire.file" = "tires/mine.tir" }\n\n[[case]]\n'
+                       'name = "shipped"\nscenario = "horizontal8"\nsetup = "kinCLC"\n'
+                       'params = { "tire.file" = "MagicFormula62_Parameters.tir" }\n')
+    a, b = load_suite(path).cases
+    assert a.params["tire.file"] == str((tmp_path / "tires" / "mine.tir").resolve())
+    assert a.spec()["params"] == {"tire.file": "mine.tir"}  # no machine path in a baseline
+    assert b.params["tire.file"] == "MagicFormula62_Parameters.tir"
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ('"tires/none.tir"', "no such tire file"),
+    ('"bad.tir"', "unsupported FITTYP 5"),
+    ("1.0", "expected a string"),
+])
+def test_a_bad_tire_in_a_case_names_the_line(regress, write_suite, tmp_path, value, message):
+    src = Path(__file__).resolve().parents[2] / "data" / "MagicFormula61_Parameters.tir"
+    (tmp_path / "bad.tir").write_bytes(src.read_bytes().replace(b"= 61 ", b"= 5 ", 1))
+    path = write_suite(HEAD + f'params = {{ "tire.file" = {value} }}\n')
+    r = regress("--suite", str(path))
+    assert r.rc == 2, r
+    assert f"{path}:8: case[0].params.tire.file: " in r.err, r.err
+    assert message in r.err
