@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 
@@ -174,3 +175,24 @@ def test_an_uploaded_trajectory_case_runs_locally(regress, write_suite, tmp_path
     assert r.rc == 0, r
     assert "drive/dynCLC" in r.out
     assert (tmp_path / "rep" / "runs" / "drive__dynCLC" / "metrics.json").is_file()
+
+
+def test_a_suite_runs_its_cases_on_the_tires_they_name(regress, write_suite, tmp_path):
+    """A case's tire.file reaches the run: a path next to the suite and a shipped name give
+    runs whose metrics record them, and differ from the default tire's."""
+    src = Path(__file__).resolve().parents[2] / "data" / "MagicFormula61_Parameters.tir"
+    (tmp_path / "mine.tir").write_bytes(src.read_bytes())
+    suite = write_suite('[suite]\nname = "tires"\nduration_s = 1.0\n\n'
+                        '[[case]]\nname = "default"\nscenario = "horizontal8"\nsetup = "dynCLC"\n\n'
+                        '[[case]]\nname = "path"\nscenario = "horizontal8"\nsetup = "dynCLC"\n'
+                        'params = { "tire.file" = "mine.tir" }\n\n'
+                        '[[case]]\nname = "shipped"\nscenario = "horizontal8"\nsetup = "dynCLC"\n'
+                        'params = { "tire.file" = "MagicFormula61_Parameters.tir" }\n', "tires")
+    r = regress("--suite", str(suite), "--jobs", "1", "--report", str(tmp_path / "rep"),
+                "--update-baseline")
+    assert r.rc == 0, r
+    base = json.loads((tmp_path / "tires.json").read_text())
+    cases = base["cases"]
+    assert cases["path"]["spec"]["params"] == {"tire.file": "mine.tir"}
+    ay = {k: cases[k]["values"]["errors.ay.rms"] for k in ("default", "path", "shipped")}
+    assert ay["path"] == ay["shipped"] != ay["default"]
