@@ -149,3 +149,16 @@ def test_study_of_two_tires_on_one_case(tmp_path: Path,
     for png in ("scores.png", "friction.png", "energy.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "1. " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("suite", "cases"), [("paper", 24), ("urban", 18)])
+def test_the_shipped_suites_give_one_job_per_tire_and_case(suite: str, cases: int) -> None:
+    from wmds_service.regress.suite import load_suite, resolve_suite
+
+    s = load_suite(resolve_suite(suite))
+    tires = study_tires(["wmds_pac2002.tir", MF61])
+    jobs = study_jobs(s, tires)
+    assert len(jobs) == 2 * cases
+    assert [j.params["tire.file"] for j in jobs[:cases]] == ["wmds_pac2002.tir"] * cases
+    assert [(j.scenario, j.setup) for j in jobs[:cases]] == [
+        (j.scenario, j.setup) for j in jobs[cases:]]
