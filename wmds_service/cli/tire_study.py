@@ -18,11 +18,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="shipped suite (paper, urban) or a suite file (default: paper)")
     p.add_argument("--duration", type=float, default=None,
                    help="run at most N s of each case")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="parameter of every run (repeatable), e.g. solver.dt_s=0.00025")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
     p.add_argument("--out", required=True, help="output folder")
 
 
 def run(args: argparse.Namespace) -> int:
+    from wmds_service.cli.command import parse_set
     from wmds_service.errors import InputError
     from wmds_service.studies.tire_study import tire_study
 
@@ -30,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--duration", f"must be > 0 s, got {args.duration}")
     out = Path(args.out)
     doc = tire_study(args.suite, args.tire, out, duration_s=args.duration,
-                     workers=args.workers)
+                     workers=args.workers, fixed=parse_set(args.set))
     for s in doc["ranking"]:
         score = s["perception_score_mean"]
         print(f"{s['rank']}. {s['tire']}: stops working in {s['stops_working']} of "

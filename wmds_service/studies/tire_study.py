@@ -65,8 +65,10 @@ def study_tires(files: Sequence[str]) -> list[StudyTire]:
 
 
 def study_jobs(suite: Any, tires: Sequence[StudyTire], *, duration_s: float | None = None,
-               out_root: Path | None = None) -> list[SweepJob]:
-    """One job per (tire, scenario case of ``suite``); ``duration_s`` caps each case."""
+               out_root: Path | None = None, fixed: Mapping[str, Any] | None = None
+               ) -> list[SweepJob]:
+    """One job per (tire, scenario case of ``suite``); ``duration_s`` caps each case, ``fixed``
+    parameters (``--set``) apply to every run (a case's own parameters win over them)."""
     jobs = []
     for tire in tires:
         for c in suite.cases:
@@ -79,7 +81,8 @@ def study_jobs(suite: Any, tires: Sequence[StudyTire], *, duration_s: float | No
             if out_root is not None:
                 out = str(out_root / "runs" / tire.label / c.name.replace("/", "__"))
             jobs.append(SweepJob(scenario=c.scenario, setup=c.setup,
-                                 params={**c.params, "tire.file": tire.file}, duration_s=dur,
+                                 params={**(fixed or {}), **c.params, "tire.file": tire.file},
+                                 duration_s=dur,
                                  keep_signals=SIGNAL_EVERY, out_dir=out,
                                  allow_tire_paths=True))
     return jobs
@@ -273,7 +276,7 @@ def _bar_figure(records: Sequence[Mapping[str, Any]], tires: Sequence[StudyTire]
 
 def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
                duration_s: float | None = None, workers: int | None = None,
-               progress: bool = True) -> dict[str, Any]:
+               progress: bool = True, fixed: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Run the study and write ``report.md``, ``tire_study.json`` and the figures.
 
     Parameters
@@ -288,6 +291,8 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
         Cap of each case's simulated duration (s).
     workers : int, optional
         Pool processes (default: CPUs).
+    fixed : mapping, optional
+        Parameters of every run (e.g. ``{"solver.dt_s": 0.00025}``); not ``tire.file``.
 
     Returns
     -------
@@ -309,6 +314,8 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
         suite = load_suite(resolve_suite(suite_arg))
     except SuiteError as exc:
         raise InputError("--suite", str(exc)) from exc
+    if fixed and "tire.file" in fixed:
+        raise InputError("--set", "tire.file is set by --tire")
     tires = study_tires(tire_files)
     facts = {}
     for t in tires:
@@ -316,7 +323,7 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
             facts[t.label] = tire_facts(t)
         except ValueError as exc:  # ParameterError: the file, line and key
             raise InputError("--tire", str(exc)) from exc
-    jobs = study_jobs(suite, tires, duration_s=duration_s, out_root=out_dir)
+    jobs = study_jobs(suite, tires, duration_s=duration_s, out_root=out_dir, fixed=fixed)
     for job in jobs:  # names and values, before starting workers
         validate_job(job.scenario, job.setup, job.duration_s, job.params, allow_tire_paths=True)
     rows = run_sweep(jobs, workers=workers, progress=progress)
@@ -329,7 +336,7 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
                         "setup": c.setup, "params": dict(c.params), **evaluate_run(row, floor)})
     ranking = rank_tires(records, tires)
     out_dir.mkdir(parents=True, exist_ok=True)
-    doc = {"suite": suite.name, "duration_cap_s": duration_s,
+    doc = {"suite": suite.name, "duration_cap_s": duration_s, "fixed": dict(fixed or {}),
            "works_rule": f"finite and sqrt(RMS(dax)^2+RMS(day)^2) <= max({WORKS_FRACTION} x "
            f"sqrt(RMS(ax_ref)^2+RMS(ay_ref)^2), {floor} m/s^2)",
            "tires": facts, "ranking": ranking, "runs": records}

@@ -102,6 +102,10 @@ def test_one_job_per_tire_and_case_with_the_case_params_kept() -> None:
     assert all(j.params["tire.cornering_stiffness_scale"] == 0.6 for j in jobs)
     assert all(j.allow_tire_paths and j.keep_signals > 0 for j in jobs)
     assert study_jobs(suite, tires, duration_s=60.0)[0].duration_s == 30.0
+    fixed = study_jobs(suite, tires, fixed={"solver.dt_s": 0.0005,
+                                            "tire.cornering_stiffness_scale": 2.0})
+    assert all(j.params["solver.dt_s"] == 0.0005 for j in fixed)
+    assert all(j.params["tire.cornering_stiffness_scale"] == 0.6 for j in fixed)  # case wins
 
 
 def test_tire_study_is_registered() -> None:
@@ -118,6 +122,11 @@ def test_a_bad_tire_exits_2_before_anything_runs(tmp_path: Path,
     assert str(bad) in err and "key LENGTH" in err and "line " in err
     assert main(["tire-study", "--suite", "nosuch", "--out", str(out)]) == 2
     assert "--suite" in capsys.readouterr().err
+    assert main(["tire-study", "--set", "tire.file=x.tir", "--out", str(out)]) == 2
+    assert "--set" in capsys.readouterr().err
+    assert main(["tire-study", "--set", "solver.dt_s=1", "--duration", "1",
+                 "--out", str(out)]) == 2
+    assert "solver.dt_s" in capsys.readouterr().err
     assert not out.exists()
 
 
