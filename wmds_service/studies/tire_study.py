@@ -169,15 +169,16 @@ def rank_tires(records: Sequence[Mapping[str, Any]], tires: Sequence[StudyTire]
     return out
 
 
-def tire_facts(tire: StudyTire) -> dict[str, Any]:
+def tire_facts(tire: StudyTire, fixed: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Version, nominal load, radius and the MC's c_alpha of a study tire (at the WMDS's
-    static wheel load)."""
+    static wheel load, with the ``tire.*`` / ``mass.*`` keys of ``fixed``)."""
     from plant.params import load_plant_params
     from plant.plant_tire import load_file_tire
     from plant.tire import cornering_stiffness
     from wmds_service.control.params import load_control_params, mc_cornering_stiffness_n_rad
 
-    plant = load_plant_params(overrides={"tire.file": tire.file})
+    plant_keys = {k: v for k, v in (fixed or {}).items() if k.split(".")[0] in ("tire", "mass")}
+    plant = load_plant_params(overrides={**plant_keys, "tire.file": tire.file})
     t = load_file_tire(plant)
     return {"version": t.version, "fnomin_n": t.fnomin_n, "unloaded_radius_m": t.unloaded_radius_m,
             "cornering_stiffness_static_n_rad": float(cornering_stiffness(
@@ -193,7 +194,7 @@ def _fmt(v: Any, spec: str = ".3f") -> str:
 def report_markdown(suite_name: str, facts: Mapping[str, Mapping[str, Any]],
                     ranking: Sequence[Mapping[str, Any]],
                     records: Sequence[Mapping[str, Any]], duration_s: float | None,
-                    floor_m_s2: float) -> str:
+                    floor_m_s2: float, fixed: Mapping[str, Any] | None = None) -> str:
     """report.md: the tires, the ranking, the per-case table and where a tire stops working."""
     md = [f"# Tire study: suite `{suite_name}`", "",
           "Each case of the suite runs with each tire (`tire.file`), the case's other parameters "
@@ -206,7 +207,9 @@ def report_markdown(suite_name: str, facts: Mapping[str, Mapping[str, Any]],
           f"detection threshold {floor_m_s2:g} m/s² (paper §4.3, reproduce's 40 kN/rad rule "
           "over both axes). A case's `tire.cornering_stiffness_scale` (the paper suite's "
           "horizontal8@16kN ... cases) scales each tire's own stiffness and the MC's c_alpha "
-          "with it; the kN in those names are of the WMDS tire.", "",
+          "with it; the kN in those names are of the WMDS tire."
+          + (" Parameters of every run: " + ", ".join(f"`{k}={v}`" for k, v in fixed.items())
+             + "." if fixed else ""), "",
           "## Tires", "",
           "| tire | version | FNOMIN [N] | R0 [m] | Kya at static load [kN/rad] | MC c_alpha "
           "[kN/rad] |", "|---|---|---|---|---|---|"]
@@ -320,7 +323,7 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
     facts = {}
     for t in tires:
         try:
-            facts[t.label] = tire_facts(t)
+            facts[t.label] = tire_facts(t, fixed)
         except ValueError as exc:  # ParameterError: the file, line and key
             raise InputError("--tire", str(exc)) from exc
     jobs = study_jobs(suite, tires, duration_s=duration_s, out_root=out_dir, fixed=fixed)
@@ -349,7 +352,8 @@ def tire_study(suite_arg: str, tire_files: Sequence[str], out_dir: Path, *,
     _bar_figure(records, tires, "energy_j", "energy [kJ]", "Electrical energy per case and tire",
                 out_dir / "energy.png", scale=1e-3)
     with atomic_write(out_dir / "report.md") as fh:
-        fh.write(report_markdown(suite.name, facts, ranking, records, duration_s, floor))
+        fh.write(report_markdown(suite.name, facts, ranking, records, duration_s, floor,
+                                 fixed))
     return doc
 
 
