@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -17,6 +18,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="grid axis (repeatable), e.g. tire.cornering_stiffness_scale=0.6,1")
     p.add_argument("--duration", type=float, default=None, help="run only the first N s")
     p.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT|local:N",
+                   help="run on a Dask cluster: a running scheduler, or local:N for a "
+                   "LocalCluster of N processes (needs wmds[dask]); default: this machine's pool")
     p.add_argument("--out", required=True, help="output folder")
 
 
@@ -30,8 +34,17 @@ def run(args: argparse.Namespace) -> int:
                        duration_s=args.duration, out_root=out)
     for job in jobs:  # fail fast on names and keys, before starting workers
         validate_job(job.scenario, job.setup, job.duration_s, job.params)
+    if args.scheduler is not None:
+        from wmds_service.scaleout.cluster import parse_scheduler, require_distributed
+
+        parse_scheduler(args.scheduler)
+        require_distributed()
     t0 = time.perf_counter()
-    rows = run_sweep(jobs, workers=args.workers)
+    try:
+        rows = run_sweep(jobs, workers=args.workers, scheduler=args.scheduler)
+    except RuntimeError as exc:  # ClusterUnreachable: no scheduler answered
+        print(f"wmds sweep: {exc}", file=sys.stderr)
+        return 3
     wall = time.perf_counter() - t0
     jpath, cpath = write_summary(rows, out)
     failed = [r for r in rows if "error" in r]

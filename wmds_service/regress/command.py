@@ -77,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jobs", type=_jobs, default=None, metavar="N",
                         help="cases at a time (default: all cores; with --server the "
                         "server's worker count)")
+    parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT|local:N",
+                        help="run the cases on a Dask cluster: a running scheduler, or local:N "
+                        "for a LocalCluster of N processes (needs wmds[dask])")
 
 
 def _err(msg: str) -> None:
@@ -107,6 +110,14 @@ def run(args: argparse.Namespace) -> int:
                 raise SuiteError(suite.path, tr[0].line, f"case {tr[0].name}.trajectory",
                                  "uploaded-trajectory cases run locally only, not with "
                                  "--server")
+        if args.scheduler is not None:
+            if args.server is not None:
+                raise InputError("--scheduler", "cannot be combined with --server (the server "
+                                 "has its own WMDS_DASK_SCHEDULER)")
+            from wmds_service.scaleout.cluster import parse_scheduler, require_distributed
+
+            parse_scheduler(args.scheduler)
+            require_distributed()
         bpath = args.baseline if args.baseline is not None else default_baseline(suite.path)
         baseline: dict[str, Any] | None = None
         if bpath.exists() or args.baseline is not None:
@@ -117,6 +128,7 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.monotonic()
     mode = f"server {args.server}" if args.server else \
+        f"dask {args.scheduler}" if args.scheduler else \
         f"local, {args.jobs or os.cpu_count()} processes"
     print(f"wmds regress: suite {suite.name} ({len(suite.cases)} cases, {mode})",
           file=sys.stderr)
@@ -125,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
             runs = run_server(suite, args.server, jobs=args.jobs)
         else:
             runs = run_local(suite, workers=args.jobs, report_dir=args.report,
-                             progress=sys.stderr.isatty())
+                             progress=sys.stderr.isatty(), scheduler=args.scheduler)
     except InfrastructureError as exc:
         _err(str(exc))
         return EXIT_INFRA

@@ -56,9 +56,10 @@ def case_dir(report_dir: Path, case: Case) -> Path:
 
 
 def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | None = None,
-              progress: bool = False) -> list[CaseRun]:
+              progress: bool = False, scheduler: str | None = None) -> list[CaseRun]:
     """Run every case in this machine's sweep pool (``workers`` processes, default: all
-    cores); uploaded-trajectory cases run in this process after the pool."""
+    cores), or with ``scheduler`` on that Dask cluster; uploaded-trajectory cases run in this
+    process after the pool. An unreachable scheduler raises :class:`InfrastructureError`."""
     from wmds_service.studies.sweep import SweepJob, run_sweep
 
     runs = [CaseRun(case=c) for c in suite.cases]
@@ -72,7 +73,11 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
         jobs.append(SweepJob(scenario=c.scenario, setup=c.setup, params=dict(c.params),
                              duration_s=c.duration_s, keep_signals=SIGNAL_EVERY,
                              out_dir=None if out is None else str(out)))
-    rows = run_sweep(jobs, workers=workers, progress=progress) if jobs else []
+    try:
+        rows = run_sweep(jobs, workers=workers, progress=progress,
+                         scheduler=scheduler) if jobs else []
+    except RuntimeError as exc:  # ClusterUnreachable
+        raise InfrastructureError(str(exc), fatal=True) from exc
     for i, row in zip(pool_idx, rows, strict=True):
         r = runs[i]
         if "error" in row:
