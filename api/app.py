@@ -13,7 +13,7 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from api.deps import require_api_key
 from api.errors import install_error_handlers
 from api.middleware import BodySizeLimit
-from api.routes import catalog, health, jobs, stream
+from api.routes import catalog, health, internal, jobs, stream
 from api.routes.health import VERSION
 from api.routes.responses import UNAUTHORIZED
 from api.settings import Settings
@@ -33,6 +33,8 @@ def service_config(settings: Settings) -> ServiceConfig:
         max_queued=settings.max_queued,
         stream_queue_size=settings.stream_queue_size,
         sample_every=settings.sample_every,
+        dask_scheduler=settings.dask_scheduler,
+        dask_callback_url=settings.callback_url if settings.dask_scheduler else None,
     )
 
 
@@ -98,6 +100,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for router in (catalog.router, jobs.router):
         app.include_router(router, dependencies=guarded, responses=guarded_responses)
     app.include_router(stream.router)
+    app.include_router(internal.router)  # Dask workers report here (per-job token)
 
     def openapi_schema() -> dict[str, Any]:
         if app.openapi_schema is None:

@@ -40,12 +40,44 @@ class Settings(BaseSettings):
         default=1024, ge=1, description="Frames buffered per stream subscriber."
     )
     sample_every: int = Field(default=20, ge=1, description="Simulation steps per frame.")
+    dask_scheduler: str | None = Field(
+        default=None, description="tcp://HOST:PORT: run jobs on this Dask cluster."
+    )
+    dask_callback_url: str | None = Field(
+        default=None,
+        description="http://HOST:PORT at which the Dask workers reach this API "
+        "(default: http://<host>:<port>, 127.0.0.1 for a wildcard bind).",
+    )
     log_level: str = "info"
 
     @field_validator("api_key", mode="before")
     @classmethod
     def _empty_key_is_none(cls, value: object) -> object:
         return None if value == "" else value
+
+    @field_validator("dask_scheduler", "dask_callback_url", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        return None if value == "" else value
+
+    @field_validator("dask_scheduler")
+    @classmethod
+    def _scheduler_address(cls, value: str | None) -> str | None:
+        if value is not None and not value.startswith(("tcp://", "tls://")):
+            raise ValueError(f"expected tcp://HOST:PORT or tls://HOST:PORT, got {value!r}")
+        return value
+
+    @property
+    def callback_url(self) -> str:
+        """Where Dask workers reach this API."""
+        if self.dask_callback_url:
+            return self.dask_callback_url
+        host = self.host
+        if host in ("0.0.0.0", "::", "[::]", ""):
+            host = "127.0.0.1"
+        elif ":" in host and not host.startswith("["):
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}"
 
     @property
     def auth_enabled(self) -> bool:

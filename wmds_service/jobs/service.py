@@ -10,7 +10,7 @@ import os
 from collections.abc import AsyncIterator, Awaitable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Protocol
+from typing import IO, TYPE_CHECKING, Any, Protocol
 
 from wmds_service import runner
 from wmds_service.jobs.errors import DataDirLocked, JobNotFound, JobStateConflict
@@ -19,6 +19,9 @@ from wmds_service.jobs.models import ArtifactInfo, Job, JobSpec, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import Message, StreamHub, Subscriber, replay
 from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE
+
+if TYPE_CHECKING:
+    from wmds_service.jobs.dask_backend import DaskJobExecutor, WorkerConnection
 
 
 class MessageStream(Protocol):
@@ -75,6 +78,12 @@ class ServiceConfig:
         Frames buffered per stream subscriber before the oldest are dropped.
     sample_every : int
         Simulation steps between streamed frames.
+    dask_scheduler : str, optional
+        ``tcp://HOST:PORT``: run jobs as tasks of that Dask cluster
+        (:mod:`wmds_service.jobs.dask_backend`) instead of local worker processes.
+    dask_callback_url : str, optional
+        ``http://HOST:PORT`` at which the Dask workers reach this API (required with
+        ``dask_scheduler``).
     """
 
     data_dir: Path
@@ -83,6 +92,8 @@ class ServiceConfig:
     max_queued: int = 1000
     stream_queue_size: int = 1024
     sample_every: int = 20
+    dask_scheduler: str | None = None
+    dask_callback_url: str | None = None
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -123,7 +134,7 @@ class JobService:
         self._lock_file: IO[str] | None = None
         self.store: JobStore | None = None
         self.hub = StreamHub(config.stream_queue_size)
-        self.executor: JobExecutor | None = None
+        self.executor: JobExecutor | DaskJobExecutor | None = None
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -146,6 +157,9 @@ class JobService:
         lock_file.flush()
         self._lock_file = lock_file
         self.store = JobStore(self.data_dir / "jobs.sqlite3")
+        if self.config.dask_scheduler is not None:
+            await self._start_dask()
+            return
         self.executor = JobExecutor(
             self.store,
             self.hub,
@@ -156,6 +170,34 @@ class JobService:
             sample_every=self.config.sample_every,
         )
         await self.executor.start()
+
+    async def _start_dask(self) -> None:
+        from wmds_service.jobs.dask_backend import DaskJobExecutor
+
+        assert self.store is not None and self.config.dask_scheduler is not None
+        if not self.config.dask_callback_url:
+            raise ValueError("dask_callback_url is required with dask_scheduler")
+        executor = DaskJobExecutor(
+            self.store,
+            self.hub,
+            self.data_dir / "jobs",
+            end_message,
+            scheduler=self.config.dask_scheduler,
+            callback_url=self.config.dask_callback_url,
+            max_workers=self.config.max_workers,
+            job_timeout_s=self.config.job_timeout_s,
+            sample_every=self.config.sample_every,
+        )
+        await executor.start()
+        self.executor = executor
+
+    async def serve_worker(self, job_id: str, token: str | None, conn: WorkerConnection) -> bool:
+        """Hand a Dask worker's connection to the executor; False without a Dask executor."""
+        executor = self.executor
+        if executor is None or not hasattr(executor, "serve_worker"):
+            return False
+        await executor.serve_worker(job_id, token, conn)
+        return True
 
     async def stop(self) -> None:
         """Kill running workers (their jobs fail), close the store, release the data dir."""
@@ -174,7 +216,7 @@ class JobService:
             raise RuntimeError("job service is not started")
         return self.store
 
-    def _executor(self) -> JobExecutor:
+    def _executor(self) -> JobExecutor | DaskJobExecutor:
         if self.executor is None:
             raise RuntimeError("job service is not started")
         return self.executor

@@ -97,8 +97,9 @@ def run_on_client(client: Any, jobs: Sequence[SweepJob], *, progress: bool = Tru
             except Exception as exc:  # a dead worker or a broken task fails only its run
                 row = _failed(jobs[i], exc)
             files = row.pop(FILES_KEY, None)
-            if files and jobs[i].out_dir is not None:
-                _write_files(Path(jobs[i].out_dir), files)
+            out_dir = jobs[i].out_dir
+            if files and out_dir is not None:
+                _write_files(Path(out_dir), files)
             rows[i] = row
             future.release()
             if bar is not None:

@@ -1,0 +1,191 @@
+"""A service job as a Dask task: runs on a worker, reports to the API over a WebSocket.
+
+The API (:class:`wmds_service.jobs.dask_backend.DaskJobExecutor`) submits
+:func:`run_remote_job` with the job's id, spec, the API's internal URL and a per-job token.
+The worker shares no file system with the API; everything goes back over one WebSocket to
+``{api}/internal/v1/jobs/{id}/worker`` (``Authorization: Bearer <token>``), as msgpack maps of
+at most :data:`MAX_MESSAGE_BYTES` (the API's WebSocket message limit is 64 KiB):
+
+worker -> API
+    ``hello`` (worker address, host, pid); ``frames`` (``data``: concatenated msgpack frames,
+    flushed every :data:`FLUSH_BYTES` or :data:`FLUSH_S`); per artifact one ``artifact``
+    (``name``, ``size_bytes``, ``sha256``) then ``data`` chunks; last ``done`` (``summary``)
+    or ``error`` (``message``).
+API -> worker
+    ``go`` once the job is claimed (queued -> running); ``cancel`` at any time; ``ack`` after
+    ``done`` was recorded. The API closes with :data:`CLOSE_ALREADY_CLAIMED` when the job was
+    started before (its first worker died and the scheduler re-ran the task) or is no longer
+    queued: the task then returns without running, so a job never runs twice.
+
+The run happens in the worker process itself (warm: imports and kernels loaded by the
+preload), so a crash takes that worker down; its nanny restarts it and the API fails the job
+when the connection drops.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import tempfile
+import threading
+import time
+import traceback
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import msgpack  # type: ignore[import-untyped]
+
+WORKER_PATH = "/internal/v1/jobs/{job_id}/worker"
+CLOSE_ALREADY_CLAIMED = 4409
+MAX_MESSAGE_BYTES = 60 * 1024
+CHUNK_BYTES = 48 * 1024
+FLUSH_BYTES = 32 * 1024
+FLUSH_S = 0.05
+CONNECT_TIMEOUT_S = 15.0
+GO_TIMEOUT_S = 30.0
+
+
+class _Cancelled(Exception):
+    """The API asked the run to stop."""
+
+
+def _worker_address() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return f"pid {os.getpid()}"
+
+
+def _ws_url(api_url: str, job_id: str) -> str:
+    base = api_url.rstrip("/")
+    if base.startswith("https://"):
+        base = "wss://" + base[len("https://"):]
+    elif base.startswith("http://"):
+        base = "ws://" + base[len("http://"):]
+    return base + WORKER_PATH.format(job_id=job_id)
+
+
+def _pack(message: Mapping[str, Any]) -> bytes:
+    return msgpack.packb(message, use_bin_type=True)
+
+
+def run_remote_job(job_id: str, spec: Mapping[str, Any], sample_every: int, api_url: str,
+                   token: str) -> dict[str, Any]:
+    """Run one service job on this Dask worker and report it to the API at ``api_url``.
+
+    Returns
+    -------
+    dict
+        ``{"status": "reported" | "refused" | "cancelled", ...}``: what happened, for the
+        API's log; the job's outcome itself went over the WebSocket.
+
+    Raises
+    ------
+    RuntimeError
+        The API could not be reached (the message names the worker and the URL).
+    """
+    from websockets.exceptions import ConnectionClosed, WebSocketException
+    from websockets.sync.client import connect
+
+    worker = _worker_address()
+    url = _ws_url(api_url, job_id)
+    kwargs: dict[str, Any] = {"additional_headers": {"Authorization": f"Bearer {token}"},
+                              "open_timeout": CONNECT_TIMEOUT_S, "max_size": MAX_MESSAGE_BYTES,
+                              "proxy": None, "compression": None}
+    try:
+        ws = connect(url, **kwargs)
+    except (OSError, WebSocketException, TimeoutError) as exc:
+        raise RuntimeError(f"the Dask worker {worker} could not reach the API at {api_url}: "
+                           f"{exc}") from exc
+    with ws:
+        try:
+            ws.send(_pack({"type": "hello", "worker": worker, "host": socket.gethostname(),
+                           "pid": os.getpid()}))
+            reply = msgpack.unpackb(ws.recv(timeout=GO_TIMEOUT_S), raw=False)
+        except ConnectionClosed as exc:
+            reason = exc.rcvd.reason if exc.rcvd is not None else "closed"
+            return {"status": "refused", "reason": reason}
+        if not isinstance(reply, dict) or reply.get("type") != "go":
+            return {"status": "refused", "reason": f"unexpected reply {reply!r}"}
+        return _run(ws, spec, sample_every)
+
+
+def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
+    from websockets.exceptions import ConnectionClosed
+
+    from wmds_service.errors import InputError
+    from wmds_service.jobs.models import JobSpec
+    from wmds_service.jobs.worker import plain_frame, sha256_file, summarize
+    from wmds_service.runner import run_to_directory
+
+    cancel = threading.Event()
+    acked = threading.Event()
+
+    def listen() -> None:
+        try:
+            for raw in ws:
+                message = msgpack.unpackb(raw, raw=False)
+                kind = message.get("type") if isinstance(message, dict) else None
+                if kind == "cancel":
+                    cancel.set()
+                elif kind == "ack":
+                    acked.set()
+        except (ConnectionClosed, ValueError):
+            pass
+        cancel.set()  # the API went away: nobody to report to, stop the run
+        acked.set()
+
+    threading.Thread(target=listen, name="wmds-remote-job-listen", daemon=True).start()
+    pending: list[bytes] = []
+    size = [0, time.monotonic()]
+
+    def flush() -> None:
+        if pending:
+            ws.send(_pack({"type": "frames", "data": b"".join(pending)}))
+            pending.clear()
+        size[0], size[1] = 0, time.monotonic()
+
+    def on_sample(frame: Mapping[str, Any]) -> None:
+        if cancel.is_set():
+            raise _Cancelled
+        packed = msgpack.packb(plain_frame(frame))
+        pending.append(packed)
+        size[0] += len(packed)
+        if size[0] >= FLUSH_BYTES or time.monotonic() - size[1] >= FLUSH_S:
+            flush()
+
+    job = JobSpec.from_dict(spec)
+    work = Path(tempfile.mkdtemp(prefix="wmds-job-"))
+    try:
+        try:
+            metrics = run_to_directory(job.scenario, job.setup, work, duration_s=job.duration_s,
+                                       params=dict(job.params) or None, on_sample=on_sample,
+                                       sample_every=int(sample_every))
+            summary = summarize(metrics)
+            flush()
+        except _Cancelled:
+            return {"status": "cancelled"}
+        except ConnectionClosed:
+            return {"status": "cancelled", "reason": "the API closed the connection"}
+        except Exception as error:  # every failure of the run is the job's, reported
+            traceback.print_exc()
+            message = (str(error) if isinstance(error, InputError)
+                       else f"{type(error).__name__}: {error}")
+            ws.send(_pack({"type": "error", "message": message}))
+            return {"status": "reported", "error": message}
+        for path in sorted(p for p in work.rglob("*") if p.is_file()):
+            ws.send(_pack({"type": "artifact", "name": path.relative_to(work).as_posix(),
+                           "size_bytes": path.stat().st_size, "sha256": sha256_file(path)}))
+            with path.open("rb") as f:
+                for block in iter(lambda: f.read(CHUNK_BYTES), b""):
+                    ws.send(_pack({"type": "data", "data": block}))
+        ws.send(_pack({"type": "done", "summary": summary}))
+        # the listener owns recv: it sees the API's ack (or the connection closing)
+        acked.wait(GO_TIMEOUT_S)
+        return {"status": "reported"}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
