@@ -1,0 +1,191 @@
+"""The service on a real Dask cluster: ``python -m api`` in a subprocess with
+``WMDS_DASK_SCHEDULER``, a ``dask scheduler`` and two ``dask worker`` processes on loopback,
+the workers in other working and data directories than the API (nothing shared on disk).
+Submit, live WebSocket stream, artifacts with sha256, cancel, a worker SIGKILLed mid-job."""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import importlib.util
+import io
+import json
+import os
+import signal
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import httpx
+import pytest
+import websockets
+
+pytest.importorskip("distributed")
+
+from mcap.reader import make_reader  # noqa: E402
+
+pytestmark = pytest.mark.timeout(600)
+
+_spec = importlib.util.spec_from_file_location(
+    "wmds_test_dask_cluster", Path(__file__).resolve().parents[1] / "dask_cluster.py")
+assert _spec is not None and _spec.loader is not None
+dask_cluster = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(dask_cluster)
+
+SHORT = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 2.0}
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    c = dask_cluster.DaskCluster(tmp_path_factory.mktemp("dask"), n_workers=2)
+    try:
+        yield c.start()
+    finally:
+        c.stop()
+
+
+@pytest.fixture(scope="module")
+def server(cluster, server_factory):  # type: ignore[no-untyped-def]
+    return server_factory(WMDS_DASK_SCHEDULER=cluster.address, WMDS_MAX_WORKERS="4")
+
+
+async def read_stream(url: str) -> tuple[list[dict], dict]:
+    frames = []
+    async with websockets.connect(url, open_timeout=10) as ws:
+        async for raw in ws:
+            message = json.loads(raw)
+            if message["type"] == "end":
+                return frames, message
+            frames.append(message)
+    raise AssertionError(f"{url}: closed without an end message")
+
+
+def worker_pids(cluster: Any) -> dict[str, int]:
+    from distributed import Client
+
+    with Client(cluster.address, timeout=30) as client:
+        return {a: int(p) for a, p in client.run(os.getpid).items()}
+
+
+def processing_worker(cluster: Any, job_id: str) -> str | None:
+    from distributed import Client
+
+    with Client(cluster.address, timeout=30) as client:
+        for address, keys in client.processing().items():
+            if f"wmds-job-{job_id}" in keys:
+                return str(address)
+    return None
+
+
+def test_submit_stream_artifacts_on_cluster(server, cluster, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    http = httpx.Client(base_url=server.url, timeout=10)
+    job_id = http.post("/v1/jobs", json=SHORT).json()["id"]
+    url = f"{server.ws_url}/v1/jobs/{job_id}/stream?rate_hz=0"
+    frames, end = asyncio.run(asyncio.wait_for(read_stream(url), 120))
+    job = h.wait_status(http, job_id, timeout_s=60)
+    assert job["status"] == "succeeded", (job, server.log(), cluster.log())
+    assert end["status"] == "succeeded" and end["dropped"] == 0 and end["metrics"] == job["metrics"]
+    seqs = [f["seq"] for f in frames]
+    assert len(seqs) > 50 and seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    assert frames[-1]["t"] == pytest.approx(2.0, abs=0.05)
+
+    listing = {a["name"]: a for a in http.get(f"/v1/jobs/{job_id}/artifacts").json()["artifacts"]}
+    assert {"run.mcap", "metrics.json"} <= set(listing)
+    for name, info in listing.items():
+        body = http.get(f"/v1/jobs/{job_id}/artifacts/{name}").content
+        assert len(body) == info["size_bytes"]
+        assert hashlib.sha256(body).hexdigest() == info["sha256"], name
+    mcap = http.get(f"/v1/jobs/{job_id}/artifacts/run.mcap").content
+    summary = make_reader(io.BytesIO(mcap)).get_summary()
+    assert summary is not None and summary.statistics is not None
+    assert summary.statistics.message_count > 0
+    metrics = http.get(f"/v1/jobs/{job_id}/metrics").json()
+    assert metrics["errors"]["ax"]["rms"] == job["metrics"]["errors.ax.rms"]
+
+    # the files live in the API's data dir, written by the API; the workers kept none
+    assert (server.data_dir / "jobs" / job_id / "artifacts" / "run.mcap").read_bytes() == mcap
+    for i in range(2):
+        wdir = cluster.base / f"worker{i}"
+        assert not [p for p in wdir.rglob("*") if p.name in ("run.mcap", "metrics.json")]
+
+    # the recorded frames replay after the end, the same as streamed live
+    replayed, rend = asyncio.run(asyncio.wait_for(read_stream(url), 60))
+    assert [f["seq"] for f in replayed] == seqs and rend["frames"] == len(seqs)
+
+
+def test_same_metrics_as_local_run(server, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from wmds_service.jobs.worker import summarize
+    from wmds_service.runner import run_to_directory
+
+    http = httpx.Client(base_url=server.url, timeout=10)
+    job_id = http.post("/v1/jobs", json=SHORT).json()["id"]
+    deadline = time.monotonic() + 120
+    while http.get(f"/v1/jobs/{job_id}").json()["status"] in ("queued", "running"):
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    remote = http.get(f"/v1/jobs/{job_id}/metrics").json()
+    local = run_to_directory("horizontal8", "dynCLC", tmp_path, duration_s=2.0)
+    assert remote == json.loads((tmp_path / "metrics.json").read_text())
+    assert http.get(f"/v1/jobs/{job_id}").json()["metrics"] == summarize(local)
+
+
+def test_cancel_running_job_then_next_succeeds(server, cluster, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    http = httpx.Client(base_url=server.url, timeout=10)
+    pids_before = worker_pids(cluster)
+    job_id = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
+    h.wait_status(http, job_id, ("running",), timeout_s=60)
+    time.sleep(0.5)
+    cancelled = http.delete(f"/v1/jobs/{job_id}")
+    assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
+    # the run stopped at its next frame: the worker is free again, not restarted
+    h.wait_until(lambda: processing_worker(cluster, job_id) is None, 30, "the task to end")
+    assert worker_pids(cluster) == pids_before
+    assert http.get(f"/v1/jobs/{job_id}").json()["status"] == "cancelled"
+    assert http.delete(f"/v1/jobs/{job_id}").status_code == 409
+    nxt = http.post("/v1/jobs", json=SHORT).json()["id"]
+    assert h.wait_status(http, nxt, timeout_s=120)["status"] == "succeeded"
+
+
+def test_killed_worker_fails_its_job_alone(server, cluster, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    http = httpx.Client(base_url=server.url, timeout=10)
+    victim = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
+    h.wait_status(http, victim, ("running",), timeout_s=60)
+    address = h.wait_until(lambda: processing_worker(cluster, victim), 30, "the victim's worker")
+    pid = worker_pids(cluster)[str(address)]
+    bystander = http.post("/v1/jobs", json=SHORT).json()["id"]
+    os.kill(pid, signal.SIGKILL)  # the worker process, as a segfault would end it
+    failed = h.wait_status(http, victim, timeout_s=60)
+    assert failed["status"] == "failed"
+    assert "Dask worker running this job died" in failed["error"], failed
+    print(f"\nkilled worker: job failed with: {failed['error']}")
+    assert str(address) in failed["error"]
+    assert h.wait_status(http, bystander, timeout_s=120)["status"] == "succeeded"
+    # the nanny brought the worker back; the victim was not run again anywhere
+    from distributed import Client
+
+    with Client(cluster.address, timeout=30) as client:
+        client.wait_for_workers(2, timeout=120)
+    time.sleep(1.0)
+    again = http.get(f"/v1/jobs/{victim}").json()
+    assert again["status"] == "failed" and again["error"] == failed["error"]
+    assert processing_worker(cluster, victim) is None
+    after = http.post("/v1/jobs", json=SHORT).json()["id"]
+    assert h.wait_status(http, after, timeout_s=120)["status"] == "succeeded"
+
+
+def test_worker_channel_refuses_wrong_token(server) -> None:  # type: ignore[no-untyped-def]
+    http = httpx.Client(base_url=server.url, timeout=10)
+    job_id = http.post("/v1/jobs", json=SHORT).json()["id"]
+
+    async def attempt() -> int | None:
+        url = f"{server.ws_url}/internal/v1/jobs/{job_id}/worker"
+        async with websockets.connect(url, additional_headers={"Authorization": "Bearer x"},
+                                      open_timeout=10) as ws:
+            with pytest.raises(websockets.ConnectionClosed) as info:
+                await ws.recv()
+            assert info.value.rcvd is not None
+            return info.value.rcvd.code
+
+    assert asyncio.run(attempt()) == 1008
