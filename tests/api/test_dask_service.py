@@ -133,15 +133,22 @@ def test_same_metrics_as_local_run(server, tmp_path: Path) -> None:  # type: ign
 
 def test_cancel_running_job_then_next_succeeds(server, cluster, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
     http = httpx.Client(base_url=server.url, timeout=10)
-    pids_before = worker_pids(cluster)
     job_id = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
     h.wait_status(http, job_id, ("running",), timeout_s=60)
+    address = h.wait_until(lambda: processing_worker(cluster, job_id), 30, "the job's worker")
+    pid = worker_pids(cluster)[str(address)]
     time.sleep(0.5)
+    t0 = time.monotonic()
     cancelled = http.delete(f"/v1/jobs/{job_id}")
     assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
-    # the run stopped at its next frame: the worker is free again, not restarted
-    h.wait_until(lambda: processing_worker(cluster, job_id) is None, 30, "the task to end")
-    assert worker_pids(cluster) == pids_before
+
+    def freed() -> bool:  # the run stopped at its next frame, or its worker ended itself
+        pids = worker_pids(cluster)
+        return processing_worker(cluster, job_id) is None and (
+            pids.get(str(address)) == pid or pid not in pids.values())
+
+    h.wait_until(freed, 30, "the cancelled run to stop")
+    print(f"\ncancel: the worker was free {time.monotonic() - t0:.1f} s after the cancel")
     assert http.get(f"/v1/jobs/{job_id}").json()["status"] == "cancelled"
     assert http.delete(f"/v1/jobs/{job_id}").status_code == 409
     nxt = http.post("/v1/jobs", json=SHORT).json()["id"]
@@ -189,3 +196,30 @@ def test_worker_channel_refuses_wrong_token(server) -> None:  # type: ignore[no-
             return info.value.rcvd.code
 
     assert asyncio.run(attempt()) == 1008
+
+
+def test_time_limit_and_restart_recovery(cluster, server_factory, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    server = server_factory(WMDS_DASK_SCHEDULER=cluster.address, WMDS_MAX_WORKERS="1",
+                            WMDS_JOB_TIMEOUT_S="12")
+    http = httpx.Client(base_url=server.url, timeout=10)
+    slow = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
+    failed = h.wait_status(http, slow, timeout_s=60)
+    assert failed["status"] == "failed" and "time limit of 12 s" in failed["error"], failed
+    h.wait_until(lambda: processing_worker(cluster, slow) is None, 30, "the task to end")
+
+    running = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
+    h.wait_status(http, running, ("running",), timeout_s=60)
+    queued = http.post("/v1/jobs", json=SHORT).json()["id"]
+    assert http.get(f"/v1/jobs/{queued}").json()["status"] == "queued"
+    server.kill()
+    # the worker noticed the API is gone and stopped the run
+    h.wait_until(lambda: processing_worker(cluster, running) is None, 30,
+                 "the orphaned task to stop")
+    server.env.pop("WMDS_JOB_TIMEOUT_S")  # a loaded machine may take longer for the next one
+    server.start()
+    http = httpx.Client(base_url=server.url, timeout=10)
+    lost = http.get(f"/v1/jobs/{running}").json()
+    assert lost["status"] == "failed" and lost["error"] == "server restarted during run"
+    done = h.wait_status(http, queued, timeout_s=120)
+    assert done["status"] == "succeeded", (done, server.log()[-2000:])
+    assert http.get(f"/v1/jobs/{running}").json() == lost

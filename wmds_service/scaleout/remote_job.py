@@ -45,6 +45,8 @@ FLUSH_BYTES = 32 * 1024
 FLUSH_S = 0.05
 CONNECT_TIMEOUT_S = 15.0
 GO_TIMEOUT_S = 30.0
+STOP_GRACE_S = 3.0
+EXIT_STUCK = 70  # exit status of a worker that ended itself for a run that did not stop
 
 
 class _Cancelled(Exception):
@@ -139,7 +141,21 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
         cancel.set()  # the API went away: nobody to report to, stop the run
         acked.set()
 
+    ended = threading.Event()
+
+    def watchdog() -> None:
+        """After a cancel (or the API going away) the run stops at its next frame; a run in
+        a phase without frames (writing the MCAP) or stuck in compiled code gets
+        :data:`STOP_GRACE_S`, then this worker process ends itself and its nanny starts a
+        fresh one, so a cancelled job never holds a worker."""
+        cancel.wait()
+        if not ended.wait(STOP_GRACE_S):
+            print(f"wmds: run did not stop {STOP_GRACE_S:g} s after cancel; ending worker",
+                  flush=True)
+            os._exit(EXIT_STUCK)
+
     threading.Thread(target=listen, name="wmds-remote-job-listen", daemon=True).start()
+    threading.Thread(target=watchdog, name="wmds-remote-job-watchdog", daemon=True).start()
     pending: list[bytes] = []
     size = [0, time.monotonic()]
 
@@ -188,4 +204,5 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
         acked.wait(GO_TIMEOUT_S)
         return {"status": "reported"}
     finally:
+        ended.set()
         shutil.rmtree(work, ignore_errors=True)
