@@ -8,7 +8,7 @@ COPY plant ./plant
 COPY wmds_service ./wmds_service
 COPY api ./api
 COPY scenarios ./scenarios
-RUN pip install . && useradd --create-home wmds && mkdir -p /data /cache && chown wmds /data /cache
+RUN pip install ".[dask]" && useradd --create-home wmds && mkdir -p /data /cache && chown wmds /data /cache
 USER wmds
 # warm the numba cache so the first job pays no compile
 RUN wmds run --scenario standstill --setup dynCLC --duration 1 --no-mcap --out /tmp/warm
