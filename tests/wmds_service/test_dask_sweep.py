@@ -119,3 +119,40 @@ def test_cli_bad_scheduler_exit_2_and_unreachable_exit_3(tmp_path: Path) -> None
     gone = _cli("sweep", "--scenario", "horizontal8", "--duration", "1", "--scheduler",
                 f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "o"), cwd=tmp_path)
     assert gone.returncode == 3 and "no Dask scheduler answered" in gone.stderr
+
+
+TINY_SUITE = '''[suite]
+name = "tiny"
+duration_s = 1.5
+
+[suite.expect]
+"finite" = { equals = true }
+
+[[case]]
+scenario = "horizontal8"
+setup = "dynCLC"
+
+[[case]]
+name = "tj-kin"
+scenario = "tjunction"
+setup = "kinOLC"
+'''
+
+
+def test_cli_regress_on_cluster_matches_local_baseline(cluster: Any, tmp_path: Path) -> None:
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(TINY_SUITE)
+    local = _cli("regress", "--suite", str(suite), "--jobs", "1", "--update-baseline",
+                 "--report", str(tmp_path / "rep-local"), cwd=tmp_path)
+    assert local.returncode == 0, local.stderr
+    remote = _cli("regress", "--suite", str(suite), "--scheduler", cluster.address,
+                  "--rtol", "0", "--report", str(tmp_path / "rep-dask"), cwd=tmp_path)
+    assert remote.returncode == 0, remote.stdout + remote.stderr
+    assert f"dask {cluster.address}" in remote.stderr
+    for case in ("horizontal8__dynCLC", "tj-kin"):
+        a = tmp_path / "rep-local" / "runs" / case / "metrics.json"
+        b = tmp_path / "rep-dask" / "runs" / case / "metrics.json"
+        assert b.read_bytes() == a.read_bytes()
+    both = _cli("regress", "--suite", str(suite), "--scheduler", cluster.address,
+                "--server", "http://127.0.0.1:1", cwd=tmp_path)
+    assert both.returncode == 2 and "--scheduler" in both.stderr

@@ -293,6 +293,8 @@ class DaskJobExecutor:
                 if name == "KilledWorker":
                     error = ("the Dask workers running this job died (a crash such as a "
                              f"segfault or os._exit, or the worker was killed): {exc}")
+                elif name == "FutureCancelledError":
+                    error = f"the job's Dask task was cancelled on the cluster: {exc}"
                 else:
                     error = f"{exc}" if isinstance(exc, RuntimeError) else f"{name}: {exc}"
             if remote.claimed:
