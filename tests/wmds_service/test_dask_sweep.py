@@ -18,6 +18,7 @@ pytest.importorskip("distributed")
 
 from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.scaleout.cluster import parse_scheduler  # noqa: E402
+from wmds_service.scaleout.sweep import run_sweep_on_dask  # noqa: E402
 from wmds_service.studies.sweep import expand_grid, run_sweep  # noqa: E402
 
 pytestmark = pytest.mark.timeout(600)
@@ -50,7 +51,7 @@ def test_sweep_on_cluster_equals_local_pool(cluster: Any, tmp_path: Path) -> Non
     remote = expand_grid(["horizontal8"], ["dynCLC", "kinOLC"], grid, duration_s=1.5,
                          out_root=tmp_path / "remote")
     rows_local = run_sweep(local, workers=2, progress=False)
-    rows_dask = run_sweep(remote, scheduler=cluster.address, progress=False)
+    rows_dask = run_sweep_on_dask(remote, cluster.address, progress=False)
     assert len(rows_dask) == len(rows_local) == 6
     assert all("error" not in r for r in rows_dask), rows_dask
     # exactly the same numbers, not approximately: same code, deterministic runs
@@ -74,7 +75,7 @@ def test_sweep_on_cluster_equals_local_pool(cluster: Any, tmp_path: Path) -> Non
 def test_failing_run_fails_alone_on_cluster(cluster: Any) -> None:
     jobs = expand_grid(["horizontal8"], ["dynCLC"], {"solver.dt_s": [0.001, -1.0]},
                        duration_s=0.5)
-    rows = run_sweep(jobs, scheduler=cluster.address, progress=False)
+    rows = run_sweep_on_dask(jobs, cluster.address, progress=False)
     assert "metrics" in rows[0]
     assert "error" in rows[1] and "dt" in rows[1]["error"]
 

@@ -41,7 +41,12 @@ def run(args: argparse.Namespace) -> int:
         require_distributed()
     t0 = time.perf_counter()
     try:
-        rows = run_sweep(jobs, workers=args.workers, scheduler=args.scheduler)
+        if args.scheduler is not None:
+            from wmds_service.scaleout.sweep import run_sweep_on_dask
+
+            rows = run_sweep_on_dask(jobs, args.scheduler)
+        else:
+            rows = run_sweep(jobs, workers=args.workers)
     except RuntimeError as exc:  # ClusterUnreachable: no scheduler answered
         print(f"wmds sweep: {exc}", file=sys.stderr)
         return 3

@@ -74,8 +74,14 @@ def run_local(suite: Suite, *, workers: int | None = None, report_dir: Path | No
                              duration_s=c.duration_s, keep_signals=SIGNAL_EVERY,
                              out_dir=None if out is None else str(out)))
     try:
-        rows = run_sweep(jobs, workers=workers, progress=progress,
-                         scheduler=scheduler) if jobs else []
+        if not jobs:
+            rows = []
+        elif scheduler is not None:
+            from wmds_service.scaleout.sweep import run_sweep_on_dask
+
+            rows = run_sweep_on_dask(jobs, scheduler, progress=progress)
+        else:
+            rows = run_sweep(jobs, workers=workers, progress=progress)
     except RuntimeError as exc:  # ClusterUnreachable
         raise InfrastructureError(str(exc), fatal=True) from exc
     for i, row in zip(pool_idx, rows, strict=True):

@@ -127,17 +127,8 @@ def _pool_context() -> multiprocessing.context.BaseContext:
 
 def run_sweep(
     jobs: Sequence[SweepJob], *, workers: int | None = None, progress: bool = True,
-    scheduler: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` in ``workers`` processes (default: CPU count); rows in job order.
-
-    With ``scheduler`` (``tcp://HOST:PORT`` or ``local:N``) the runs are Dask tasks instead
-    (:mod:`wmds_service.scaleout.sweep`) and ``workers`` is not used.
-    """
-    if scheduler is not None:
-        from wmds_service.scaleout.sweep import run_sweep_on_dask
-
-        return run_sweep_on_dask(jobs, scheduler, progress=progress)
+    """Run ``jobs`` in ``workers`` processes (default: CPU count); rows in job order."""
     workers = max(1, workers or os.cpu_count() or 1)
     rows: list[dict[str, Any] | None] = [None] * len(jobs)
     bar = None
