@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
@@ -58,30 +58,36 @@ def write_metrics(metrics: dict[str, Any], out_dir: Path) -> Path:
     return path
 
 
-def channel_columns(result: SimulationResult) -> dict[str, dict[str, np.ndarray]]:
-    """Every recorded signal at full rate, grouped into MCAP channels (SI units; the unit of
-    each field is in its JSON schema description)."""
+def channel_columns(
+    result: SimulationResult, rows: slice | None = None
+) -> dict[str, dict[str, np.ndarray]]:
+    """Every recorded signal, grouped into MCAP channels (SI units; the unit of each field is
+    in its JSON schema description): at full rate, or for the steps ``rows`` only (the live
+    Foxglove channels take the streamed steps of a running simulation)."""
     n = result.n_steps
+    rows = slice(0, n) if rows is None else rows
     ref = result.reference
-    xs = result.states[1:]  # state at the end of each step
-    y = result.outputs
-    d = result.diagnostics
-    ax, ay, yz = result.perceived()
+    xs = result.states[1:][rows]  # state at the end of each step
+    y = result.outputs[rows]
+    d = result.diagnostics[rows]
+    u = result.inputs[rows]
+    ax, ay, yz = result.perceived(rows)
     wheels: dict[str, np.ndarray] = {}
     for i in range(3):
         wheels.update({
             f"fz_{i}": y[:, Y.FZ + i], f"fx_{i}": y[:, Y.FX + i], f"fy_{i}": y[:, Y.FY + i],
             f"mz_{i}": y[:, Y.MZ + i], f"kappa_{i}": y[:, Y.KAPPA + i],
             f"alpha_{i}": y[:, Y.ALPHA + i], f"hub_torque_{i}": y[:, Y.HUB_TORQUE + i],
-            f"hub_torque_dem_{i}": result.inputs[:, i],
-            f"steer_angle_{i}": xs[:, X.DELTA + i], f"steer_dem_{i}": result.inputs[:, 3 + i],
+            f"hub_torque_dem_{i}": u[:, i],
+            f"steer_angle_{i}": xs[:, X.DELTA + i], f"steer_dem_{i}": u[:, 3 + i],
             f"steer_torque_{i}": y[:, Y.STEER_TORQUE + i], f"omega_{i}": xs[:, X.OMEGA + i],
         })
     return {
         "/reference": {
-            "ax": ref.ax_m_s2[:n], "ay": ref.ay_m_s2[:n], "yaw_acc": ref.yaw_acc_rad_s2[:n],
-            "yaw_rate": ref.yaw_rate_rad_s[:n], "speed": ref.speed_m_s[:n],
-            "x": ref.x_m[:n], "y": ref.y_m[:n], "yaw": ref.yaw_rad[:n],
+            "ax": ref.ax_m_s2[:n][rows], "ay": ref.ay_m_s2[:n][rows],
+            "yaw_acc": ref.yaw_acc_rad_s2[:n][rows], "yaw_rate": ref.yaw_rate_rad_s[:n][rows],
+            "speed": ref.speed_m_s[:n][rows], "x": ref.x_m[:n][rows], "y": ref.y_m[:n][rows],
+            "yaw": ref.yaw_rad[:n][rows],
         },
         "/wmds/accel": {
             "ax": ax, "ay": ay, "yaw_acc": yz,
@@ -109,6 +115,20 @@ def channel_columns(result: SimulationResult) -> dict[str, dict[str, np.ndarray]
     }
 
 
+def schema_name(topic: str) -> str:
+    """The schema name of a channel in ``run.mcap`` (``/wmds/accel`` -> ``wmds.accel``)."""
+    return topic.strip("/").replace("/", ".")
+
+
+def channel_schema(fields: Iterable[str]) -> dict[str, Any]:
+    """The JSON schema of a channel in ``run.mcap``: ``t`` (s) and one number per field."""
+    return {
+        "type": "object",
+        "properties": {"t": {"type": "number", "description": "s"}}
+        | {k: {"type": "number"} for k in fields},
+    }
+
+
 def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
     """All signals at full rate, one JSON-schema channel per group (opens in Foxglove)."""
     from mcap.writer import Writer
@@ -121,13 +141,8 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
         w.start(profile="", library="wmds")
         ids = {}
         for topic, fields in cols.items():
-            schema = {
-                "type": "object",
-                "properties": {"t": {"type": "number", "description": "s"}}
-                | {k: {"type": "number"} for k in fields},
-            }
-            sid = w.register_schema(name=topic.strip("/").replace("/", "."),
-                                    encoding="jsonschema", data=json.dumps(schema).encode())
+            sid = w.register_schema(name=schema_name(topic), encoding="jsonschema",
+                                    data=json.dumps(channel_schema(fields)).encode())
             ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         # one JSON document per sample and channel, built from a per-channel template in
         # chunks of rows (bounded memory). 9 significant digits (float32-and-better: plots and

@@ -9,7 +9,11 @@ sample_every=20, seed=0) -> dict``
     returns the metrics dict (the content of metrics.json). ``params`` maps dotted parameter
     keys (``tire.cornering_stiffness_scale``) to numbers. ``on_sample(frame: dict)`` is called
     every ``sample_every`` simulation steps with a frame of plain floats:
-    ``seq, t, ax_ref, ay_ref, yaw_acc_ref, ax, ay, yaw_acc, x, y, psi, roll_tilt, pitch_tilt``.
+    ``seq, t, ax_ref, ay_ref, yaw_acc_ref, ax, ay, yaw_acc, x, y, psi, roll_tilt, pitch_tilt``,
+    ``util_0, util_1, util_2`` (per-wheel friction utilisation |F|/Fz) and ``duration_s``
+    (the run's simulated length). ``on_channels(t, {topic: {field: value}})``, when given,
+    gets the ``run.mcap`` channel values (:func:`wmds_service.outputs.channel_columns`) of
+    every streamed step.
     Bad names/values raise :class:`wmds_service.errors.InputError` (a ValueError) whose
     ``field`` names the offending field and ``choices`` lists valid names where that applies.
 """
@@ -50,6 +54,8 @@ from wmds_service.scenarios.trajectory_file import FILE_SOURCE
 from wmds_service.simulation import SimulationResult, simulate
 
 FrameCallback = Callable[[dict[str, float]], None]
+# (t, {topic: {field: value}}): the run.mcap channels of one streamed step
+ChannelCallback = Callable[[float, dict[str, dict[str, float]]], None]
 MAX_DURATION_S = 3600.0
 # run-level keys that are neither plant nor control parameters
 RUN_KEYS = ("workspace.limit_m",)
@@ -196,13 +202,15 @@ def job_reference(job: JobConfig, seed: int = 0) -> ReferenceMotion:
 def run_job(
     job: JobConfig, *, reference: ReferenceMotion | None = None,
     on_sample: FrameCallback | None = None, sample_every: int = 20, seed: int = 0,
+    on_channels: ChannelCallback | None = None,
 ) -> tuple[SimulationResult, dict[str, Any]]:
-    """Run a prepared job; returns the result and its metrics."""
+    """Run a prepared job; returns the result and its metrics. ``on_channels`` (with
+    ``on_sample``) gets the ``run.mcap`` channel values of each streamed step."""
     ref = reference if reference is not None else job_reference(job, seed)
     setup = get_setup(job.setup_name)
     on_chunk = None
     if on_sample is not None:
-        on_chunk = _frame_emitter(on_sample, max(1, int(sample_every)))
+        on_chunk = _frame_emitter(on_sample, max(1, int(sample_every)), on_channels)
     result = simulate(ref, setup, job.plant, job.control, on_chunk=on_chunk)
     metrics = compute_metrics(result, overrides=job.overrides, limit_m=job.workspace_limit_m)
     return result, metrics
@@ -214,8 +222,17 @@ def _recorded(v: np.floating) -> float:
     return float(str(v))
 
 
-def _frame_emitter(on_sample: FrameCallback, every: int):
-    from plant.layout import X
+def wheel_utilization(fx: np.ndarray, fy: np.ndarray, fz: np.ndarray) -> np.ndarray:
+    """Friction utilisation |(Fx, Fy)| / Fz per wheel, 0 where a wheel carries Fz <= 1 N
+    (off the ground): the per-wheel form of ``actuators.friction_utilization_max``."""
+    f = np.hypot(fx, fy)
+    return np.where(fz > 1.0, f / np.maximum(fz, 1.0), 0.0)
+
+
+def _frame_emitter(on_sample: FrameCallback, every: int,
+                   on_channels: ChannelCallback | None = None):
+    from plant.layout import X, Y
+    from wmds_service.outputs import channel_columns
 
     seq = [0]
 
@@ -223,7 +240,14 @@ def _frame_emitter(on_sample: FrameCallback, every: int):
         start = ((k0 + every - 1) // every) * every
         rows = slice(start, k1, every)
         ax, ay, yz = res.perceived(rows)
+        y = res.outputs[rows]
+        util = wheel_utilization(y[:, Y.FX:Y.FX + 3], y[:, Y.FY:Y.FY + 3], y[:, Y.FZ:Y.FZ + 3])
         ref = res.reference
+        duration = float(ref.duration_s)
+        channels = None
+        if on_channels is not None:
+            channels = {topic: {name: v.tolist() for name, v in fields.items()}
+                        for topic, fields in channel_columns(res, rows).items()}
         for j, k in enumerate(range(start, k1, every)):
             x = res.states[k + 1]
             frame = {
@@ -235,9 +259,17 @@ def _frame_emitter(on_sample: FrameCallback, every: int):
                 "psi": _recorded(x[X.PSI]),
                 "roll_tilt": _recorded(res.diagnostics[k, D.TILT_Y]),
                 "pitch_tilt": _recorded(-res.diagnostics[k, D.TILT_X]),
+                "util_0": float(util[j, 0]), "util_1": float(util[j, 1]),
+                "util_2": float(util[j, 2]),
+                "duration_s": duration,
             }
             seq[0] += 1
             on_sample(frame)
+            if on_channels is not None and channels is not None:
+                t = frame["t"]
+                on_channels(t, {topic: {"t": t} | {name: values[j]
+                                                    for name, values in fields.items()}
+                                for topic, fields in channels.items()})
 
     return emit
 
@@ -257,10 +289,11 @@ def write_artifacts(
 def run_to_directory(
     scenario: str, setup: str, out_dir: Path | str, *, duration_s: float | None = None,
     params: Mapping[str, Any] | None = None, on_sample: FrameCallback | None = None,
-    sample_every: int = 20, seed: int = 0,
+    sample_every: int = 20, seed: int = 0, on_channels: ChannelCallback | None = None,
 ) -> dict[str, Any]:
     """Validate, run, and write metrics.json, run.mcap and plots into ``out_dir``."""
     job = prepare_job(scenario, setup, duration_s, params)
-    result, metrics = run_job(job, on_sample=on_sample, sample_every=sample_every, seed=seed)
+    result, metrics = run_job(job, on_sample=on_sample, sample_every=sample_every, seed=seed,
+                              on_channels=on_channels)
     write_artifacts(result, metrics, Path(out_dir))
     return metrics

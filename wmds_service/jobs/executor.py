@@ -93,6 +93,9 @@ class JobExecutor:
         Wall time limit per job, s.
     sample_every : int
         Simulation steps between frames.
+    live_channels : bool
+        Workers also send the ``run.mcap`` channels of each streamed step (to the hub's
+        channel listeners: the Foxglove server).
     """
 
     def __init__(
@@ -105,6 +108,7 @@ class JobExecutor:
         max_workers: int,
         job_timeout_s: float,
         sample_every: int = 20,
+        live_channels: bool = False,
     ) -> None:
         if max_workers < 1:
             raise ValueError("max_workers must be at least 1")
@@ -114,6 +118,7 @@ class JobExecutor:
         self.max_workers = max_workers
         self.job_timeout_s = job_timeout_s
         self.sample_every = sample_every
+        self.live_channels = live_channels
         self._end_message = end_message
         self._tasks: dict[str, asyncio.Task[None]] = {}
         self._procs: dict[str, asyncio.subprocess.Process] = {}
@@ -204,7 +209,8 @@ class JobExecutor:
         job_dir = self.job_dir(job.id)
         try:
             job_dir.mkdir(parents=True, exist_ok=True)
-            config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every}
+            config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every,
+                      "live_channels": self.live_channels}
             (job_dir / "job.json").write_text(json.dumps(config, indent=2))
             with (job_dir / "worker.log").open("ab") as log_file:
                 # the child imports wmds_service from this tree (installed or not), with
@@ -264,6 +270,8 @@ class JobExecutor:
                 kind = message.get("type") if isinstance(message, dict) else None
                 if kind == "frame":
                     self.hub.publish(job_id, message["frame"])
+                elif kind == "channels":
+                    self.hub.publish_channels(job_id, message["t"], message["channels"])
                 elif kind in ("done", "error"):
                     final = message
         return final

@@ -75,6 +75,9 @@ class ServiceConfig:
         Frames buffered per stream subscriber before the oldest are dropped.
     sample_every : int
         Simulation steps between streamed frames.
+    live_channels : bool
+        Workers also send every streamed step's ``run.mcap`` channels to the hub's channel
+        listeners (``hub.add_channel_listener``; the Foxglove server).
     """
 
     data_dir: Path
@@ -83,6 +86,7 @@ class ServiceConfig:
     max_queued: int = 1000
     stream_queue_size: int = 1024
     sample_every: int = 20
+    live_channels: bool = False
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -154,6 +158,7 @@ class JobService:
             max_workers=self.config.max_workers,
             job_timeout_s=self.config.job_timeout_s,
             sample_every=self.config.sample_every,
+            live_channels=self.config.live_channels,
         )
         await self.executor.start()
 

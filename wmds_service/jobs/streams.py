@@ -14,6 +14,7 @@ import time
 from collections import deque
 from collections.abc import AsyncGenerator, Mapping
 from pathlib import Path
+from typing import Protocol
 
 import msgpack  # type: ignore[import-untyped]
 
@@ -106,6 +107,18 @@ class Subscriber:
             await self._wake.wait()
 
 
+class ChannelListener(Protocol):
+    """Gets the ``run.mcap`` channel values of running jobs (the Foxglove server)."""
+
+    def on_channels(
+        self, job_id: str, t_s: float, channels: Mapping[str, Mapping[str, float | None]]
+    ) -> None:
+        """One streamed step of a job: ``{topic: {field: value}}`` at simulated ``t_s``."""
+
+    def on_close(self, job_id: str) -> None:
+        """The job ended (its channels can go)."""
+
+
 class StreamHub:
     """Live channels of running (or queued) jobs, keyed by job id.
 
@@ -121,6 +134,18 @@ class StreamHub:
     def __init__(self, queue_size: int) -> None:
         self.queue_size = queue_size
         self._channels: dict[str, set[Subscriber]] = {}
+        self._listeners: list[ChannelListener] = []
+
+    def add_channel_listener(self, listener: ChannelListener) -> None:
+        """Get every running job's channel values (:meth:`publish_channels`) and closes."""
+        self._listeners.append(listener)
+
+    def publish_channels(
+        self, job_id: str, t_s: float, channels: Mapping[str, Mapping[str, float | None]]
+    ) -> None:
+        """Hand one step's ``run.mcap`` channel values to the channel listeners."""
+        for listener in self._listeners:
+            listener.on_channels(job_id, t_s, channels)
 
     def subscribe(self, job_id: str, rate_hz: float) -> Subscriber:
         """Attach a subscriber that gets the job's frames from now on."""
@@ -149,6 +174,8 @@ class StreamHub:
         """Send ``end`` to every subscriber of the job and forget the channel."""
         for subscriber in self._channels.pop(job_id, ()):
             subscriber.finish(end)
+        for listener in self._listeners:
+            listener.on_close(job_id)
 
 
 def read_frames(path: Path) -> list[dict[str, float | int | None]]:

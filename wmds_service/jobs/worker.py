@@ -4,7 +4,9 @@ Started by the executor as ``python -m wmds_service.jobs.worker JOB_ID JOB_DIR``
 process group (libsumo holds one simulation per process, numba and SUMO state stay per job).
 
 Protocol: the worker writes msgpack maps to the pipe it got as stdout, ``{"type": "frame",
-"frame": {...}}`` during the run and one final ``{"type": "done", "summary": {...},
+"frame": {...}}`` during the run (with ``live_channels`` in ``job.json`` also ``{"type":
+"channels", "t": s, "channels": {topic: {field: value}}}``, the ``run.mcap`` channels of each
+streamed step, for the Foxglove server) and one final ``{"type": "done", "summary": {...},
 "artifacts": [...]}`` or ``{"type": "error", "message": "..."}``. Everything else the run
 prints goes to stderr (the job's ``worker.log``). The server keeps the worker's stdin open and
 never writes to it: end of file there means the server died, and the worker kills its group.
@@ -208,6 +210,11 @@ def run_job(
             record.write(msgpack.packb(plain))
             send({"type": "frame", "frame": plain})
 
+        def on_channels(t: float, channels: Mapping[str, Mapping[str, Any]]) -> None:
+            send({"type": "channels", "t": float(t),
+                  "channels": {topic: plain_frame(fields) for topic, fields in channels.items()}})
+
+        extra: dict[str, Any] = {"on_channels": on_channels} if config.get("live_channels") else {}
         try:
             metrics = run(
                 spec.scenario,
@@ -218,6 +225,7 @@ def run_job(
                 on_sample=on_sample,
                 sample_every=int(config.get("sample_every", 20)),
                 seed=int(config.get("seed", 0)),
+                **extra,
             )
             summary = summarize(metrics)
         except Exception as error:  # every failure is the job's, reported to the server
