@@ -13,7 +13,7 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from api.deps import require_api_key
 from api.errors import install_error_handlers
 from api.middleware import BodySizeLimit
-from api.routes import catalog, health, jobs, stream
+from api.routes import catalog, dashboard, health, jobs, stream
 from api.routes.health import VERSION
 from api.routes.responses import UNAUTHORIZED
 from api.settings import Settings
@@ -98,6 +98,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for router in (catalog.router, jobs.router):
         app.include_router(router, dependencies=guarded, responses=guarded_responses)
     app.include_router(stream.router)
+    app.include_router(dashboard.router)
 
     def openapi_schema() -> dict[str, Any]:
         if app.openapi_schema is None:

@@ -159,11 +159,17 @@ class Health(BaseModel):
     running: int
     max_workers: int
     queued: int
+    auth_required: bool = Field(
+        default=False,
+        description="Whether the other endpoints need the API key (the dashboard asks for it).",
+    )
 
     @classmethod
-    def from_counts(cls, version: str, counts: Mapping[str, int]) -> Health:
+    def from_counts(
+        cls, version: str, counts: Mapping[str, int], auth_required: bool = False
+    ) -> Health:
         """Map the service's counters."""
-        return cls(status="ok", version=version, **counts)
+        return cls(status="ok", version=version, auth_required=auth_required, **counts)
 
 
 class ErrorDetail(BaseModel):

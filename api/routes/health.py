@@ -6,7 +6,7 @@ from importlib import metadata
 
 from fastapi import APIRouter
 
-from api.deps import JobServiceDep
+from api.deps import JobServiceDep, SettingsDep
 from api.schemas import Health
 
 router = APIRouter(tags=["health"])
@@ -23,6 +23,6 @@ VERSION = _version()
 
 
 @router.get("/healthz")
-async def healthz(service: JobServiceDep) -> Health:
-    """The server is up; jobs running, worker slots and queue length."""
-    return Health.from_counts(VERSION, service.health())
+async def healthz(service: JobServiceDep, settings: SettingsDep) -> Health:
+    """The server is up; jobs running, worker slots, queue length, whether a key is needed."""
+    return Health.from_counts(VERSION, service.health(), settings.auth_enabled)

@@ -97,7 +97,8 @@ def test_healthz(client: TestClient) -> None:
     body = response.json()
     assert body["status"] == "ok"
     assert body["max_workers"] == 1
-    assert set(body) == {"status", "version", "running", "max_workers", "queued"}
+    assert set(body) == {"status", "version", "running", "max_workers", "queued", "auth_required"}
+    assert body["auth_required"] is False
 
 
 def test_scenarios_and_setups(client: TestClient) -> None:
