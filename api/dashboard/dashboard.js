@@ -96,6 +96,7 @@ function authHeaders() {
 async function api(path, options = {}) {
   for (;;) {
     let response;
+    const used = state.key;
     try {
       response = await fetch(path, { ...options,
         headers: { ...(options.headers || {}), ...authHeaders() } });
@@ -104,13 +105,15 @@ async function api(path, options = {}) {
       throw error;
     }
     if (response.status === 401) {
-      const reason = state.key
+      if (state.key && state.key !== used) continue; // a new key came in meanwhile
+      if (used) {
+        banner("Wrong API key: the server answered 401 (missing or wrong API key).");
+        sessionStorage.removeItem(KEY_STORE);
+        state.key = null;
+      }
+      await askKey(used
         ? "The server rejected this API key (401): enter the right WMDS_API_KEY."
-        : "This server needs an API key (WMDS_API_KEY).";
-      banner(state.key ? "Wrong API key: the server answered 401." : "");
-      sessionStorage.removeItem(KEY_STORE);
-      state.key = null;
-      await askKey(reason);
+        : "This server needs an API key (WMDS_API_KEY).");
       banner("");
       continue;
     }
