@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -12,12 +13,15 @@ from fastapi.responses import HTMLResponse, JSONResponse
 
 from api.deps import require_api_key
 from api.errors import install_error_handlers
+from api.foxglove_live import SUBPROTOCOL, FoxgloveLive
 from api.middleware import BodySizeLimit
 from api.routes import catalog, dashboard, health, jobs, stream
 from api.routes.health import VERSION
 from api.routes.responses import UNAUTHORIZED
 from api.settings import Settings
 from wmds_service.jobs import JobService, ServiceConfig
+
+log = logging.getLogger("uvicorn.error")
 
 DESCRIPTION = """Simulation jobs for the Wheeled Mobile Driving Simulator: submit a scenario with
 a control setup, follow it live over `WS /v1/jobs/{id}/stream?rate_hz=50&format=json|msgpack`,
@@ -33,6 +37,7 @@ def service_config(settings: Settings) -> ServiceConfig:
         max_queued=settings.max_queued,
         stream_queue_size=settings.stream_queue_size,
         sample_every=settings.sample_every,
+        live_channels=settings.foxglove_port is not None,
     )
 
 
@@ -73,10 +78,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         service = JobService(service_config(settings))
         await service.start()
         app.state.job_service = service
+        app.state.foxglove = None
         try:
+            if settings.foxglove_port is not None:
+                key = None if settings.api_key is None else settings.api_key.get_secret_value()
+                live = FoxgloveLive(settings.host, settings.foxglove_port, key)
+                await live.start()
+                service.hub.add_channel_listener(live)
+                app.state.foxglove = live
+                log.info("Foxglove live on ws://%s:%d (%s)", settings.host, live.port, SUBPROTOCOL)
             yield
         finally:
             await service.stop()
+            if app.state.foxglove is not None:
+                await app.state.foxglove.stop()
 
     app = FastAPI(
         title="WMDS simulation service",

@@ -5,8 +5,8 @@ of :mod:`wmds_service.cli.registry` and appends its own :data:`SERVE`. ``python 
 :func:`serve_main`, the ``serve`` command alone.
 
 ``serve`` flags: ``--host`` (127.0.0.1), ``--port`` (8000), ``--data-dir`` (./wmds-data),
-``--insecure``; every other setting comes from ``WMDS_*`` environment variables
-(:class:`api.settings.Settings`).
+``--foxglove-port`` (off), ``--insecure``; every other setting comes from ``WMDS_*``
+environment variables (:class:`api.settings.Settings`).
 """
 
 from __future__ import annotations
@@ -28,6 +28,13 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
         "--data-dir", default=None, help="job store and artifacts (default ./wmds-data)"
     )
     parser.add_argument(
+        "--foxglove-port",
+        type=int,
+        default=None,
+        help="also serve running jobs' channels over the Foxglove WebSocket protocol "
+        "(foxglove.sdk.v1) on this port (default: off)",
+    )
+    parser.add_argument(
         "--insecure",
         action="store_true",
         default=None,
@@ -38,7 +45,13 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
 def run_serve(args: argparse.Namespace) -> int:
     """Run ``serve`` from parsed flags; exit status 2 when the bind is refused."""
     try:
-        serve(host=args.host, port=args.port, data_dir=args.data_dir, insecure=args.insecure)
+        serve(
+            host=args.host,
+            port=args.port,
+            data_dir=args.data_dir,
+            insecure=args.insecure,
+            foxglove_port=args.foxglove_port,
+        )
     except UnsafeBindError as error:
         print(f"wmds serve: {error}", file=sys.stderr)
         return 2

@@ -40,6 +40,13 @@ class Settings(BaseSettings):
         default=1024, ge=1, description="Frames buffered per stream subscriber."
     )
     sample_every: int = Field(default=20, ge=1, description="Simulation steps per frame.")
+    foxglove_port: int | None = Field(
+        default=None,
+        ge=0,
+        le=65535,
+        description="Serve running jobs' channels over the Foxglove WebSocket protocol on this "
+        "port (same host and API key as the HTTP API); off when unset.",
+    )
     log_level: str = "info"
 
     @field_validator("api_key", mode="before")

@@ -60,7 +60,9 @@ async def index() -> HTMLResponse:
 async def dashboard_file(name: str) -> FileResponse:
     """The page's own script and style sheet."""
     if name not in STATIC_FILES:
-        raise HTTPException(404, detail=f"no dashboard file {name!r}; files: {sorted(STATIC_FILES)}")
+        raise HTTPException(
+            404, detail=f"no dashboard file {name!r}; files: {sorted(STATIC_FILES)}"
+        )
     return FileResponse(
         static_dir() / name, media_type=STATIC_FILES[name], headers={"Cache-Control": "no-cache"}
     )
