@@ -41,6 +41,10 @@ FRAME_KEYS = {
     "psi",
     "roll_tilt",
     "pitch_tilt",
+    "util_0",
+    "util_1",
+    "util_2",
+    "duration_s",
     "dropped",
 }
 

@@ -38,6 +38,56 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict, lis
     return out, metrics, frames
 
 
+@pytest.fixture(scope="module")
+def channel_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict], list]:
+    """A short run with the live channel callback on (what Foxglove live gets)."""
+    out = tmp_path_factory.mktemp("run-channels")
+    frames: list[dict] = []
+    steps: list = []
+    run_to_directory("horizontal8", "dynCLC", out, duration_s=1.0, on_sample=frames.append,
+                     sample_every=20, on_channels=lambda t, c: steps.append((t, c)))
+    return out, frames, steps
+
+
+def _mcap_by_t(path: Path) -> dict[str, dict[float, dict]]:
+    by_t: dict[str, dict[float, dict]] = {}
+    with path.open("rb") as fh:
+        for _, channel, message in make_reader(fh).iter_messages():
+            body = json.loads(message.data)
+            by_t.setdefault(channel.topic, {})[round(body["t"], 6)] = body
+    return by_t
+
+
+def test_frame_wheel_utilization_and_duration(channel_run) -> None:  # type: ignore[no-untyped-def]
+    out, frames, _ = channel_run
+    wheels = _mcap_by_t(out / "run.mcap")["/wmds/wheels"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(frames) == 50
+    for f in frames:
+        assert f["duration_s"] == pytest.approx(1.0)
+        w = wheels[round(f["t"], 6)]
+        for i in range(3):
+            # |(Fx, Fy)| / Fz from the recorded forces (9 significant digits there)
+            want = math.hypot(w[f"fx_{i}"], w[f"fy_{i}"]) / w[f"fz_{i}"]
+            assert f[f"util_{i}"] == pytest.approx(want, rel=1e-6)
+            assert 0.0 <= f[f"util_{i}"] <= metrics["actuators"]["friction_utilization_max"]
+    # the horizontal-8 loads the tires from standstill: utilisation grows
+    assert max(f["util_0"] for f in frames[-5:]) > 4 * max(f["util_0"] for f in frames[:5])
+
+
+def test_live_channels_equal_run_mcap(channel_run) -> None:  # type: ignore[no-untyped-def]
+    out, frames, steps = channel_run
+    recorded = _mcap_by_t(out / "run.mcap")
+    assert [t for t, _ in steps] == [f["t"] for f in frames]
+    for t, channels in steps:
+        assert set(channels) == set(recorded)
+        for topic, values in channels.items():
+            ref = recorded[topic][round(t, 6)]
+            assert set(values) == set(ref)
+            for name, value in values.items():
+                assert value == pytest.approx(ref[name], rel=1e-8, abs=1e-12), (topic, name)
+
+
 def test_metrics_schema(short_run: tuple[Path, dict, list[dict]]) -> None:
     out, metrics, _ = short_run
     on_disk = json.loads((out / "metrics.json").read_text())
@@ -89,7 +139,7 @@ def test_live_frames(short_run: tuple[Path, dict, list[dict]]) -> None:
     assert [f["seq"] for f in frames] == list(range(100))
     assert frames[1]["t"] - frames[0]["t"] == pytest.approx(0.02)
     keys = {"seq", "t", "ax_ref", "ay_ref", "yaw_acc_ref", "ax", "ay", "yaw_acc", "x", "y",
-            "psi", "roll_tilt", "pitch_tilt"}
+            "psi", "roll_tilt", "pitch_tilt", "util_0", "util_1", "util_2", "duration_s"}
     assert all(set(f) == keys and all(math.isfinite(v) for v in f.values()) for f in frames)
     # recorded float32 values go out as their shortest decimal (at most 9 significant
     # digits), not as the float64 expansion of the float32 (up to 17)
