@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-dev
 
-.PHONY: run test lint venv clean
+.PHONY: run test lint venv clean browser
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -16,7 +16,21 @@ venv: $(STAMP)
 run: $(STAMP)
 	$(VENV)/bin/wmds run --scenario horizontal8 --setup dynCLC --out out/horizontal8-dynCLC
 
-test: $(STAMP)
+# The browser tests drive Debian's chromium (a test tool's own browser download does not work
+# everywhere). Installed here when missing and apt-get is usable as root; otherwise the browser
+# tests skip and say so loudly. CHROMIUM=/path overrides the binary.
+browser:
+	@if command -v chromium >/dev/null 2>&1 || [ -x /usr/bin/chromium ]; then \
+		echo "browser: $$(command -v chromium || echo /usr/bin/chromium)"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		echo "browser: installing Debian's chromium (apt-get)"; \
+		(apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium) \
+			|| echo "browser: *** apt-get could not install chromium: BROWSER TESTS WILL BE SKIPPED ***"; \
+	else \
+		echo "browser: *** no chromium and no root apt-get: BROWSER TESTS WILL BE SKIPPED ***"; \
+	fi
+
+test: $(STAMP) browser
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy plant wmds_service api
 	$(PY) -m pytest -q
