@@ -5,7 +5,6 @@
 
 const KEY_STORE = "wmds_api_key";
 const WINDOW_S = 10; // rolling window of the live time plots, s
-const MAX_DRAWS_PER_S = 50; // the stream's frame rate: drawing faster shows nothing new
 const PATH_POINTS = 4000; // floor path points kept (older ones thinned by 2)
 const HEADLINE = [
   ["errors.ax.rms", "RMS Δax", "m/s²"], ["errors.ay.rms", "RMS Δay", "m/s²"],
@@ -256,8 +255,9 @@ async function submitJob(event) {
 // ---- live view ---------------------------------------------------------------------------
 function emptyLive(job) {
   return { job, t: [], ref: { ax: [], ay: [], yaw_acc: [] }, sim: { ax: [], ay: [], yaw_acc: [] },
-    roll: [], pitch: [], x: [], y: [], util: [0, 0, 0], all: [], start: null, duration: null,
-    dirty: false, lastDraw: 0, drawStamps: [], ended: false };
+    roll: [], pitch: [], x: [], y: [], util: [0, 0, 0], all: [], queue: [], clock: null,
+    start: null, duration: null, dirty: false, lastDraw: 0, drawStamps: [], ended: false,
+    endMsg: null };
 }
 
 function watchJob(job) {
@@ -299,22 +299,31 @@ function openStream(jobId) {
   socket.onclose = async (event) => {
     if (state.socket !== socket) return;
     state.socket = null;
+    if (live.endMsg) return;
     if (event.code === 1008) { // wrong or missing token
       banner("Wrong API key: the live stream was refused (close 1008).");
       sessionStorage.removeItem(KEY_STORE);
       state.key = null;
       await askKey("The server rejected this API key for the live stream.");
       banner("");
-      if (!live.ended) openStream(jobId);
-    } else if (event.code !== 1000 && !live.ended) {
+      openStream(jobId);
+    } else if (event.code !== 1000) {
       await checkHealth();
       if (state.serverUp) $("job-error").textContent = `stream closed: ${event.code} ${event.reason}`;
     }
   };
 }
 
+// frames wait in a queue and are shown at their simulated pace (the playback speed): the
+// simulation runs many times faster than real time and sends its frames in bursts
 function onFrame(live, f) {
   window.wmdsStats.framesReceived += 1;
+  live.all.push(f);
+  live.queue.push(f);
+  if (live.job.status !== "running" && !live.endMsg) { live.job.status = "running"; setStatus("running"); }
+}
+
+function ingest(live, f) {
   if (live.start === null) live.start = [f.x, f.y];
   if (f.duration_s != null) live.duration = f.duration_s;
   live.t.push(f.t);
@@ -324,23 +333,43 @@ function onFrame(live, f) {
   live.x.push(f.x);
   live.y.push(f.y);
   if (f.util_0 !== undefined) live.util = [f.util_0, f.util_1, f.util_2];
-  live.all.push(f);
   live.pending = (live.pending || 0) + 1;
   if (live.x.length > PATH_POINTS) { // thin the older half of the floor path
     const half = Math.floor(PATH_POINTS / 2);
     live.x = live.x.filter((_, i) => i >= half || i % 2 === 0);
     live.y = live.y.filter((_, i) => i >= half || i % 2 === 0);
   }
-  if (live.job.status !== "running" && !live.ended) { live.job.status = "running"; setStatus("running"); }
   live.dirty = true;
 }
 
-async function onEnd(live, msg) {
-  live.ended = true;
-  live.dirty = true;
+// frames whose simulated time the playback clock has reached
+function reveal(live, now) {
+  if (!live.queue.length) return 0;
+  const speed = Number($("speed").value);
+  if (live.clock === null) live.clock = { wall: now, t: live.queue[0].t };
+  const target = live.clock.t + ((now - live.clock.wall) / 1000) * speed;
+  let n = 0;
+  while (live.queue.length && (!Number.isFinite(speed) || live.queue[0].t <= target)) {
+    ingest(live, live.queue.shift());
+    n += 1;
+  }
+  // caught up with the stream: the clock restarts at the next frame (a slow run is shown as
+  // it comes, without a jump)
+  if (!live.queue.length) live.clock = null;
+  return n;
+}
+
+function onEnd(live, msg) {
+  live.endMsg = msg;
   live.job.status = msg.status;
   setStatus(msg.status);
   $("job-error").textContent = msg.error || "";
+}
+
+// the end, once every frame has been shown
+async function finish(live, msg) {
+  live.ended = true;
+  live.dirty = true;
   if (msg.status === "succeeded") {
     $("job-progress").value = 1;
     await showResults(live);
@@ -354,46 +383,200 @@ function windowStart(live) {
   return Math.max(0, tEnd - WINDOW_S);
 }
 
-function initLivePlots(job) {
-  const accelTraces = [];
-  AXES.forEach(([, label], i) => {
-    const ax = i === 0 ? "" : String(i + 1);
-    accelTraces.push({ x: [], y: [], name: `${label.split(" [")[0]} reference`, xaxis: `x${ax}`,
-      yaxis: `y${ax}`, line: { color: "#1f77b4", width: 1.5 }, legendgroup: "ref",
-      showlegend: i === 0, hoverinfo: "skip" });
-    accelTraces.push({ x: [], y: [], name: "simulated", xaxis: `x${ax}`, yaxis: `y${ax}`,
-      line: { color: "#ff7f0e", width: 1.5 }, legendgroup: "sim", showlegend: i === 0,
-      hoverinfo: "skip" });
-  });
-  accelTraces[0].name = "reference";
-  accelTraces.push({ x: [], y: [], name: "cabin roll (ay tilt)", xaxis: "x4", yaxis: "y4",
-    line: { color: "#2ca02c", width: 1.5 }, hoverinfo: "skip" });
-  accelTraces.push({ x: [], y: [], name: "cabin pitch (ax tilt)", xaxis: "x4", yaxis: "y4",
-    line: { color: "#9467bd", width: 1.5 }, hoverinfo: "skip" });
-  const layout = { margin: { l: 55, r: 10, t: 25, b: 35 }, showlegend: true,
-    legend: { orientation: "h", y: 1.06 }, grid: { rows: 4, columns: 1, pattern: "independent" },
-    xaxis4: { title: { text: "t [s]" } }, datarevision: 0, uirevision: "live" };
-  AXES.forEach(([, label], i) => { layout[`yaxis${i === 0 ? "" : i + 1}`] = { title: { text: label } }; });
-  layout.yaxis4 = { title: { text: "tilt [deg]" } };
-  Plotly.react("plot-accel", accelTraces, layout, PLOT_CONFIG);
+// ---- live plots: canvas, redrawn on animation frames ---------------------------------------
+// Plotly redraws a whole SVG figure per update (hundreds of ms a frame on a loaded machine
+// without GPU); the live plots are plain canvas lines instead, a millisecond or two a frame.
+const COLORS = { ref: "#1f77b4", sim: "#ff7f0e", roll: "#2ca02c", pitch: "#9467bd",
+  limit: "#b3261e", grid: "#e3e5ea", text: "#445" };
+const FONT = "11px system-ui, sans-serif";
 
+function niceTicks(lo, hi, count = 5) {
+  const span = hi - lo || 1;
+  const raw = span / count;
+  const mag = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 2.5, 5, 10].map((m) => m * mag).find((m) => m >= raw) || raw;
+  const ticks = [];
+  for (let v = Math.ceil(lo / step) * step; v <= hi + 1e-9 * span; v += step) ticks.push(+v.toPrecision(12));
+  return ticks;
+}
+
+function canvasFor(id) {
+  const canvas = $(id);
+  const dpr = window.devicePixelRatio || 1;
+  const w = canvas.clientWidth;
+  const h = canvas.clientHeight;
+  if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+    canvas.width = Math.round(w * dpr);
+    canvas.height = Math.round(h * dpr);
+  }
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  ctx.font = FONT;
+  return { ctx, w, h };
+}
+
+function frame(ctx, box, xr, yr, xLabel, yLabel) {
+  const { l, t, r, b } = box;
+  ctx.strokeStyle = COLORS.grid;
+  ctx.fillStyle = COLORS.text;
+  ctx.lineWidth = 1;
+  const X = (v) => l + ((v - xr[0]) / (xr[1] - xr[0])) * (r - l);
+  const Y = (v) => b - ((v - yr[0]) / (yr[1] - yr[0])) * (b - t);
+  ctx.textAlign = "center";
+  ctx.textBaseline = "top";
+  for (const v of niceTicks(xr[0], xr[1], 6)) {
+    ctx.beginPath(); ctx.moveTo(X(v), t); ctx.lineTo(X(v), b); ctx.stroke();
+    ctx.fillText(+v.toPrecision(4), X(v), b + 2);
+  }
+  ctx.textAlign = "right";
+  ctx.textBaseline = "middle";
+  for (const v of niceTicks(yr[0], yr[1], 4)) {
+    ctx.beginPath(); ctx.moveTo(l, Y(v)); ctx.lineTo(r, Y(v)); ctx.stroke();
+    ctx.fillText(+v.toPrecision(4), l - 3, Y(v));
+  }
+  ctx.strokeStyle = "#99a";
+  ctx.strokeRect(l, t, r - l, b - t);
+  if (xLabel) { ctx.textAlign = "center"; ctx.textBaseline = "bottom"; ctx.fillText(xLabel, (l + r) / 2, box.h - 1); }
+  if (yLabel) {
+    ctx.save(); ctx.translate(10, (t + b) / 2); ctx.rotate(-Math.PI / 2);
+    ctx.textAlign = "center"; ctx.textBaseline = "middle"; ctx.fillText(yLabel, 0, 0); ctx.restore();
+  }
+  return { X, Y };
+}
+
+function polyline(ctx, xs, ys, X, Y, color, i0 = 0) {
+  ctx.strokeStyle = color;
+  ctx.lineWidth = 1.5;
+  ctx.beginPath();
+  let started = false;
+  for (let i = i0; i < xs.length; i += 1) {
+    const y = ys[i];
+    if (y == null || !Number.isFinite(y)) { started = false; continue; }
+    if (started) ctx.lineTo(X(xs[i]), Y(y)); else { ctx.moveTo(X(xs[i]), Y(y)); started = true; }
+  }
+  ctx.stroke();
+}
+
+function range(arrays, i0, pad = 0.08, minSpan = 1e-3) {
+  let lo = Infinity;
+  let hi = -Infinity;
+  for (const a of arrays) for (let i = i0; i < a.length; i += 1) {
+    const v = a[i];
+    if (v != null && Number.isFinite(v)) { if (v < lo) lo = v; if (v > hi) hi = v; }
+  }
+  if (!Number.isFinite(lo)) return [-1, 1];
+  const span = Math.max(hi - lo, minSpan);
+  const mid = (hi + lo) / 2;
+  return [mid - (span / 2) * (1 + pad), mid + (span / 2) * (1 + pad)];
+}
+
+function legend(ctx, x, y, items) {
+  ctx.textAlign = "left";
+  ctx.textBaseline = "middle";
+  for (const [label, color] of items) {
+    ctx.fillStyle = color;
+    ctx.fillRect(x, y - 2, 14, 3);
+    ctx.fillStyle = COLORS.text;
+    ctx.fillText(label, x + 18, y);
+    x += 26 + ctx.measureText(label).width;
+  }
+}
+
+const DEG = 180 / Math.PI;
+
+function drawAccel(live, i0, xr) {
+  const { ctx, w, h } = canvasFor("plot-accel");
+  const rows = [...AXES.map(([axis, label]) => ({ label, lines: [[live.ref[axis], COLORS.ref], [live.sim[axis], COLORS.sim]] })),
+    { label: "tilt [deg]", lines: [[live.roll.map((v) => v * DEG), COLORS.roll], [live.pitch.map((v) => v * DEG), COLORS.pitch]] }];
+  legend(ctx, 60, 8, [["reference", COLORS.ref], ["simulated", COLORS.sim],
+    ["cabin roll (ay tilt)", COLORS.roll], ["cabin pitch (ax tilt)", COLORS.pitch]]);
+  const top = 18;
+  const rowH = (h - top - 16) / rows.length;
+  rows.forEach((row, k) => {
+    const box = { l: 55, r: w - 8, t: top + k * rowH + 6, b: top + (k + 1) * rowH - 16, h };
+    const yr = range(row.lines.map(([a]) => a), i0);
+    const { X, Y } = frame(ctx, box, xr, yr, k === rows.length - 1 ? "t [s]" : "", row.label);
+    for (const [a, color] of row.lines) polyline(ctx, live.t, a, X, Y, color, i0);
+  });
+}
+
+function drawFloor(live) {
+  const { ctx, w, h } = canvasFor("plot-floor");
+  const xs = live.x.slice();
+  const ys = live.y.slice();
+  const pts = [[xs, ys]];
+  let xr = range([xs], 0, 0.1, 2);
+  let yr = range([ys], 0, 0.1, 2);
+  if (live.start && live.limit !== null) {
+    const [sx, sy] = live.start;
+    xr = [Math.min(xr[0], sx - live.limit * 1.05), Math.max(xr[1], sx + live.limit * 1.05)];
+    yr = [Math.min(yr[0], sy - live.limit * 1.05), Math.max(yr[1], sy + live.limit * 1.05)];
+  }
+  const box = { l: 45, r: w - 8, t: 20, b: h - 30, h };
+  // equal scale on both axes
+  const sx = (box.r - box.l) / (xr[1] - xr[0]);
+  const sy = (box.b - box.t) / (yr[1] - yr[0]);
+  const s = Math.min(sx, sy);
+  const cx = (xr[0] + xr[1]) / 2;
+  const cy = (yr[0] + yr[1]) / 2;
+  xr = [cx - (box.r - box.l) / s / 2, cx + (box.r - box.l) / s / 2];
+  yr = [cy - (box.b - box.t) / s / 2, cy + (box.b - box.t) / s / 2];
+  ctx.fillStyle = COLORS.text;
+  ctx.textAlign = "left";
+  ctx.textBaseline = "top";
+  ctx.fillText("hall floor", box.l, 3);
+  const { X, Y } = frame(ctx, box, xr, yr, "x [m]", "y [m]");
+  if (live.start && live.limit !== null) {
+    ctx.strokeStyle = COLORS.limit;
+    ctx.setLineDash([6, 4]);
+    ctx.beginPath();
+    ctx.arc(X(live.start[0]), Y(live.start[1]), live.limit * s, 0, 2 * Math.PI);
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.fillStyle = COLORS.limit;
+    ctx.textAlign = "right";
+    ctx.fillText(`hall limit ${live.limit} m`, box.r - 2, 3);
+  } else {
+    ctx.textAlign = "right";
+    ctx.fillText("no hall limit set", box.r - 2, 3);
+  }
+  for (const [a, b] of pts) polyline(ctx, a, b, X, Y, COLORS.ref);
+  if (live.start) { ctx.fillStyle = "#000"; ctx.beginPath(); ctx.arc(X(live.start[0]), Y(live.start[1]), 4.5, 0, 2 * Math.PI); ctx.fill(); }
+  if (xs.length) { ctx.fillStyle = COLORS.sim; ctx.beginPath(); ctx.arc(X(xs[xs.length - 1]), Y(ys[ys.length - 1]), 5, 0, 2 * Math.PI); ctx.fill(); }
+  legend(ctx, box.l, h - 6, [["WMDS path", COLORS.ref], ["start", "#000"], ["now", COLORS.sim]]);
+}
+
+function drawUtil(live) {
+  const { ctx, w, h } = canvasFor("plot-util");
+  const box = { l: 40, r: w - 8, t: 20, b: h - 20, h };
+  ctx.fillStyle = COLORS.text;
+  ctx.textAlign = "left";
+  ctx.textBaseline = "top";
+  ctx.fillText("friction utilisation |F|/Fz per wheel", box.l, 3);
+  const { Y } = frame(ctx, { ...box, h: h + 100 }, [0, 3], [0, 1.1], "", "");
+  const bw = (box.r - box.l) / 3;
+  live.util.forEach((u, i) => {
+    const v = Math.max(0, Math.min(1.1, u || 0));
+    ctx.fillStyle = u > 0.9 ? "#b3261e" : u > 0.7 ? "#e6a700" : "#2ca02c";
+    ctx.fillRect(box.l + i * bw + bw * 0.2, Y(v), bw * 0.6, Y(0) - Y(v));
+    ctx.fillStyle = COLORS.text;
+    ctx.textAlign = "center";
+    ctx.textBaseline = "top";
+    ctx.fillText(`wheel ${i}: ${(u || 0).toFixed(2)}`, box.l + (i + 0.5) * bw, box.b + 3);
+  });
+  ctx.strokeStyle = COLORS.limit;
+  ctx.setLineDash([3, 3]);
+  ctx.beginPath(); ctx.moveTo(box.l, Y(1)); ctx.lineTo(box.r, Y(1)); ctx.stroke();
+  ctx.setLineDash([]);
+}
+
+function initLivePlots(job) {
   const limit = job.spec.params["workspace.limit_m"];
   state.live.limit = limit == null ? null : Number(limit);
-  Plotly.react("plot-floor", [
-    { x: [], y: [], name: "WMDS path", mode: "lines", line: { color: "#1f77b4" }, hoverinfo: "skip" },
-    { x: [], y: [], name: "start", mode: "markers", marker: { color: "#000", size: 9, symbol: "circle" } },
-    { x: [], y: [], name: "now", mode: "markers", marker: { color: "#ff7f0e", size: 10, symbol: "diamond" } },
-  ], { margin: { l: 45, r: 10, t: 30, b: 35 }, title: { text: "hall floor", font: { size: 13 } },
-    xaxis: { title: { text: "x [m]" } }, yaxis: { title: { text: "y [m]" }, scaleanchor: "x" },
-    legend: { orientation: "h", y: -0.2 }, shapes: [], datarevision: 0, uirevision: "floor",
-    annotations: state.live.limit === null ? [{ text: "no hall limit set", showarrow: false,
-      xref: "paper", yref: "paper", x: 1, y: 1, xanchor: "right" }] : [] }, PLOT_CONFIG);
-
-  Plotly.react("plot-util", [{ type: "bar", x: ["wheel 0", "wheel 1", "wheel 2"], y: [0, 0, 0],
-    marker: { color: ["#2ca02c", "#2ca02c", "#2ca02c"] }, hoverinfo: "y" }],
-  { margin: { l: 45, r: 10, t: 30, b: 25 }, title: { text: "friction utilisation |F|/Fz", font: { size: 13 } },
-    yaxis: { range: [0, 1.1] }, shapes: [{ type: "line", xref: "paper", x0: 0, x1: 1, y0: 1, y1: 1,
-      line: { color: "#b3261e", dash: "dot" } }], datarevision: 0 }, PLOT_CONFIG);
+  drawAccel(state.live, 0, [0, WINDOW_S]);
+  drawFloor(state.live);
+  drawUtil(state.live);
   $("job-progress").value = 0;
   $("progress-text").textContent = "";
 }
@@ -401,56 +584,25 @@ function initLivePlots(job) {
 function drawLive(now) {
   requestAnimationFrame(drawLive);
   const live = state.live;
-  if (!live || !live.dirty || now - live.lastDraw < 1000 / MAX_DRAWS_PER_S - 2) return;
+  if (!live) return;
+  reveal(live, now);
+  if (!live.queue.length && live.endMsg && !live.ended) finish(live, live.endMsg);
+  if (!live.dirty) return;
   const t0 = performance.now();
   live.dirty = false;
   live.lastDraw = now;
   const from = windowStart(live);
   let i0 = live.t.length - 1;
   while (i0 > 0 && live.t[i0 - 1] >= from) i0 -= 1;
-  const t = live.t.slice(Math.max(0, i0));
-  const accel = document.getElementById("plot-accel");
-  const data = accel.data;
-  AXES.forEach(([axis], i) => {
-    data[2 * i].x = t; data[2 * i].y = live.ref[axis].slice(i0);
-    data[2 * i + 1].x = t; data[2 * i + 1].y = live.sim[axis].slice(i0);
-  });
-  const deg = 180 / Math.PI;
-  data[6].x = t; data[6].y = live.roll.slice(i0).map((v) => v * deg);
-  data[7].x = t; data[7].y = live.pitch.slice(i0).map((v) => v * deg);
-  const range = [from, Math.max(from + WINDOW_S, t.length ? t[t.length - 1] : WINDOW_S)];
-  for (const name of ["xaxis", "xaxis2", "xaxis3", "xaxis4"]) {
-    accel.layout[name] = { ...(accel.layout[name] || {}), range };
-  }
-  accel.layout.datarevision += 1;
-  Plotly.react(accel, data, accel.layout);
-
-  const floor = document.getElementById("plot-floor");
-  const fd = floor.data;
-  fd[0].x = live.x; fd[0].y = live.y;
-  if (live.start) { fd[1].x = [live.start[0]]; fd[1].y = [live.start[1]]; }
-  if (live.x.length) { fd[2].x = [live.x[live.x.length - 1]]; fd[2].y = [live.y[live.y.length - 1]]; }
-  if (live.start && live.limit !== null && floor.layout.shapes.length === 0) {
-    const [sx, sy] = live.start;
-    const r = live.limit;
-    floor.layout.shapes = [{ type: "circle", x0: sx - r, x1: sx + r, y0: sy - r, y1: sy + r,
-      line: { color: "#b3261e", dash: "dash" }, name: "hall limit" }];
-    floor.layout.annotations = [{ text: `hall limit ${r} m`, showarrow: false, x: sx, y: sy + r,
-      yanchor: "bottom", font: { color: "#b3261e" } }];
-  }
-  floor.layout.datarevision += 1;
-  Plotly.react(floor, fd, floor.layout);
-
-  const util = document.getElementById("plot-util");
-  util.data[0].y = live.util.slice();
-  util.data[0].marker.color = live.util.map((u) => (u > 0.9 ? "#b3261e" : u > 0.7 ? "#e6a700" : "#2ca02c"));
-  util.layout.datarevision += 1;
-  Plotly.react(util, util.data, util.layout);
-
-  if (live.duration && t.length) {
-    const p = Math.min(1, live.t[live.t.length - 1] / live.duration);
+  i0 = Math.max(0, i0);
+  const tEnd = live.t.length ? live.t[live.t.length - 1] : 0;
+  drawAccel(live, i0, [from, Math.max(from + WINDOW_S, tEnd)]);
+  drawFloor(live);
+  drawUtil(live);
+  if (live.duration && live.t.length) {
+    const p = Math.min(1, tEnd / live.duration);
     $("job-progress").value = live.ended && live.job.status === "succeeded" ? 1 : p;
-    $("progress-text").textContent = `${live.t[live.t.length - 1].toFixed(2)} / ${live.duration} s`;
+    $("progress-text").textContent = `${tEnd.toFixed(2)} / ${live.duration} s`;
   }
   const stats = window.wmdsStats;
   stats.framesDrawn += live.pending || 0;
