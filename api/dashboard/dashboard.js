@@ -416,7 +416,7 @@ function canvasFor(id) {
   return { ctx, w, h };
 }
 
-function frame(ctx, box, xr, yr, xLabel, yLabel) {
+function frame(ctx, box, xr, yr, xLabel, yLabel, xTicks = true) {
   const { l, t, r, b } = box;
   ctx.strokeStyle = COLORS.grid;
   ctx.fillStyle = COLORS.text;
@@ -425,7 +425,7 @@ function frame(ctx, box, xr, yr, xLabel, yLabel) {
   const Y = (v) => b - ((v - yr[0]) / (yr[1] - yr[0])) * (b - t);
   ctx.textAlign = "center";
   ctx.textBaseline = "top";
-  for (const v of niceTicks(xr[0], xr[1], 6)) {
+  if (xTicks) for (const v of niceTicks(xr[0], xr[1], 6)) {
     ctx.beginPath(); ctx.moveTo(X(v), t); ctx.lineTo(X(v), b); ctx.stroke();
     ctx.fillText(+v.toPrecision(4), X(v), b + 2);
   }
@@ -513,7 +513,7 @@ function drawFloor(live) {
     xr = [Math.min(xr[0], sx - live.limit * 1.05), Math.max(xr[1], sx + live.limit * 1.05)];
     yr = [Math.min(yr[0], sy - live.limit * 1.05), Math.max(yr[1], sy + live.limit * 1.05)];
   }
-  const box = { l: 45, r: w - 8, t: 20, b: h - 30, h };
+  const box = { l: 45, r: w - 8, t: 32, b: h - 30, h };
   // equal scale on both axes
   const sx = (box.r - box.l) / (xr[1] - xr[0]);
   const sy = (box.b - box.t) / (yr[1] - yr[0]);
@@ -544,7 +544,7 @@ function drawFloor(live) {
   for (const [a, b] of pts) polyline(ctx, a, b, X, Y, COLORS.ref);
   if (live.start) { ctx.fillStyle = "#000"; ctx.beginPath(); ctx.arc(X(live.start[0]), Y(live.start[1]), 4.5, 0, 2 * Math.PI); ctx.fill(); }
   if (xs.length) { ctx.fillStyle = COLORS.sim; ctx.beginPath(); ctx.arc(X(xs[xs.length - 1]), Y(ys[ys.length - 1]), 5, 0, 2 * Math.PI); ctx.fill(); }
-  legend(ctx, box.l, h - 6, [["WMDS path", COLORS.ref], ["start", "#000"], ["now", COLORS.sim]]);
+  legend(ctx, box.l, 24, [["WMDS path", COLORS.ref], ["start", "#000"], ["now", COLORS.sim]]);
 }
 
 function drawUtil(live) {
@@ -554,7 +554,7 @@ function drawUtil(live) {
   ctx.textAlign = "left";
   ctx.textBaseline = "top";
   ctx.fillText("friction utilisation |F|/Fz per wheel", box.l, 3);
-  const { Y } = frame(ctx, { ...box, h: h + 100 }, [0, 3], [0, 1.1], "", "");
+  const { Y } = frame(ctx, box, [0, 3], [0, 1.1], "", "", false);
   const bw = (box.r - box.l) / 3;
   live.util.forEach((u, i) => {
     const v = Math.max(0, Math.min(1.1, u || 0));
