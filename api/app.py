@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -12,12 +13,15 @@ from fastapi.responses import HTMLResponse, JSONResponse
 
 from api.deps import require_api_key
 from api.errors import install_error_handlers
+from api.foxglove_live import SUBPROTOCOL, FoxgloveLive
 from api.middleware import BodySizeLimit
-from api.routes import catalog, health, internal, jobs, stream
+from api.routes import catalog, dashboard, health, internal, jobs, stream
 from api.routes.health import VERSION
 from api.routes.responses import UNAUTHORIZED
 from api.settings import Settings
 from wmds_service.jobs import JobService, ServiceConfig
+
+log = logging.getLogger("uvicorn.error")
 
 DESCRIPTION = """Simulation jobs for the Wheeled Mobile Driving Simulator: submit a scenario with
 a control setup, follow it live over `WS /v1/jobs/{id}/stream?rate_hz=50&format=json|msgpack`,
@@ -35,6 +39,7 @@ def service_config(settings: Settings) -> ServiceConfig:
         sample_every=settings.sample_every,
         dask_scheduler=settings.dask_scheduler,
         dask_callback_url=settings.callback_url if settings.dask_scheduler else None,
+        live_channels=settings.foxglove_port is not None,
     )
 
 
@@ -75,10 +80,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         service = JobService(service_config(settings))
         await service.start()
         app.state.job_service = service
+        app.state.foxglove = None
         try:
+            if settings.foxglove_port is not None:
+                key = None if settings.api_key is None else settings.api_key.get_secret_value()
+                live = FoxgloveLive(settings.host, settings.foxglove_port, key)
+                await live.start()
+                service.hub.add_channel_listener(live)
+                app.state.foxglove = live
+                log.info("Foxglove live on ws://%s:%d (%s)", settings.host, live.port, SUBPROTOCOL)
             yield
         finally:
             await service.stop()
+            if app.state.foxglove is not None:
+                await app.state.foxglove.stop()
 
     app = FastAPI(
         title="WMDS simulation service",
@@ -101,6 +116,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.include_router(router, dependencies=guarded, responses=guarded_responses)
     app.include_router(stream.router)
     app.include_router(internal.router)  # Dask workers report here (per-job token)
+    app.include_router(dashboard.router)
 
     def openapi_schema() -> dict[str, Any]:
         if app.openapi_schema is None:

@@ -48,6 +48,13 @@ class Settings(BaseSettings):
         description="http://HOST:PORT at which the Dask workers reach this API "
         "(default: http://<host>:<port>, 127.0.0.1 for a wildcard bind).",
     )
+    foxglove_port: int | None = Field(
+        default=None,
+        ge=0,
+        le=65535,
+        description="Serve running jobs' channels over the Foxglove WebSocket protocol on this "
+        "port (same host and API key as the HTTP API); off when unset.",
+    )
     log_level: str = "info"
 
     @field_validator("api_key", mode="before")

@@ -84,6 +84,9 @@ class ServiceConfig:
     dask_callback_url : str, optional
         ``http://HOST:PORT`` at which the Dask workers reach this API (required with
         ``dask_scheduler``).
+    live_channels : bool
+        Workers also send every streamed step's ``run.mcap`` channels to the hub's channel
+        listeners (``hub.add_channel_listener``; the Foxglove server).
     """
 
     data_dir: Path
@@ -94,6 +97,7 @@ class ServiceConfig:
     sample_every: int = 20
     dask_scheduler: str | None = None
     dask_callback_url: str | None = None
+    live_channels: bool = False
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -168,6 +172,7 @@ class JobService:
             max_workers=self.config.max_workers,
             job_timeout_s=self.config.job_timeout_s,
             sample_every=self.config.sample_every,
+            live_channels=self.config.live_channels,
         )
         await self.executor.start()
 
