@@ -26,8 +26,9 @@ TERMINAL = ("succeeded", "failed", "cancelled")
 
 # A short real run: the paper's figure-eight at 7.1 m/s, cut to a few seconds.
 SHORT_JOB = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 3.0}
-# A minute of the figure-eight at a 0.25 ms step: stays running (over a minute of wall time)
-# while a test works on it; always cancelled or killed.
+# A minute of the figure-eight at a 0.25 ms step (240 000 steps, an MCAP of 1.4 million
+# messages): several seconds of wall time on any machine, so a test can act on it while it
+# runs; always cancelled, killed or timed out.
 LONG_JOB = {
     "scenario": "horizontal8",
     "setup": "kinOLC",

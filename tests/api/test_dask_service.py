@@ -200,11 +200,11 @@ def test_worker_channel_refuses_wrong_token(server) -> None:  # type: ignore[no-
 
 def test_time_limit_and_restart_recovery(cluster, server_factory, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
     server = server_factory(WMDS_DASK_SCHEDULER=cluster.address, WMDS_MAX_WORKERS="1",
-                            WMDS_JOB_TIMEOUT_S="12")
+                            WMDS_JOB_TIMEOUT_S="3")
     http = httpx.Client(base_url=server.url, timeout=10)
     slow = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
     failed = h.wait_status(http, slow, timeout_s=60)
-    assert failed["status"] == "failed" and "time limit of 12 s" in failed["error"], failed
+    assert failed["status"] == "failed" and "time limit of 3 s" in failed["error"], failed
     h.wait_until(lambda: processing_worker(cluster, slow) is None, 30, "the task to end")
 
     running = http.post("/v1/jobs", json=h.LONG_JOB).json()["id"]
