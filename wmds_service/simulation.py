@@ -12,6 +12,7 @@ import json
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,7 @@ from wmds_service.control.closed_loop import (
     initial_outputs,
     run_chunk,
 )
-from wmds_service.control.layout import CS, REF, D
+from wmds_service.control.layout import CS, REF, D, McaMode
 from wmds_service.control.params import ControlParams, Setup, build_control_vector
 from wmds_service.reference import ReferenceMotion
 
@@ -58,6 +59,9 @@ class SimulationResult:
     inputs: NDArray[np.floating]  # (n, U.N) hub torque and steer demands
     diagnostics: NDArray[np.floating]  # (n, D.N) controller diagnostics
     params_hash: str
+    # the model-predictive MCA's counters and solve times (mca.mode = mpc), else None;
+    # filled in while the run goes
+    cueing: dict[str, Any] | None = None
 
     @property
     def n_steps(self) -> int:
@@ -196,20 +200,40 @@ def simulate(
         (1, NOISE.N))
     y_last = loop.y0.copy()
     work = np.empty(LW.N)
+    mpc = None
+    cueing: dict[str, Any] | None = None
+    if control_params.mca.mode == McaMode.MPC:
+        from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
+
+        mpc = CueingMpc(refs, vehicle_specific_force(reference), plant_params, control_params)
+        cueing = {}
     result = SimulationResult(
         reference=reference, setup=setup, plant_params=plant_params,
         control_params=control_params, t_s=np.asarray(reference.t_s[:n]), states=xs,
         outputs=ys, inputs=us, diagnostics=ds,
-        params_hash=params_hash(plant_params, control_params, setup),
+        params_hash=params_hash(plant_params, control_params, setup), cueing=cueing,
     )
     k = 0
     step = max(1, chunk_steps) if on_chunk is not None else n
     while k < n:
         k1 = min(n, k + step)
-        run_chunk(k, k1, refs, noise, pp, tp, cv, xw, css, y_last, work, xs, ys, us, ds)
+        if mpc is None:
+            run_chunk(k, k1, refs, noise, pp, tp, cv, xw, css, y_last, work, xs, ys, us, ds)
+        else:
+            # the MPC plans each of its periods, the loop runs it, the MPC reads what it did
+            kk = k
+            while kk < k1:
+                kk1 = min(k1, kk + mpc.period)
+                mpc.fill(kk, kk1, css[kk % 2], xw[kk % 2])
+                run_chunk(kk, kk1, refs, noise, pp, tp, cv, xw, css, y_last, work, xs, ys, us,
+                          ds)
+                mpc.observe(kk, kk1, ys, ds)
+                kk = kk1
         if on_chunk is not None:
             on_chunk(result, k, k1)
         k = k1
+    if mpc is not None and cueing is not None:
+        cueing.update(mpc.summary())
     for arr in (xs, ys, us, ds):
         arr.setflags(write=False)
     return result

@@ -77,6 +77,26 @@ def washout_accel(
 
 
 @kernel
+def mpc_demand(
+    cs_new: FloatArray, ref: FloatArray, cos_psi: float, sin_psi: float,
+) -> tuple[float, float, float, float]:
+    """The model-predictive MCA's demand for one step, read from the reference row (filled
+    between chunks by :mod:`wmds_service.control.mpc`): its earth-frame CG acceleration turned
+    into the platform frame at the estimated heading (given by its cosine and sine), and its
+    tilt angles and rates, which become the controller's tilt state (so a fall back to the
+    classical tracker continues from them). Returns as :func:`mca_step`."""
+    ax_e = ref[REF.MPC_AX_E]
+    ay_e = ref[REF.MPC_AY_E]
+    tx = ref[REF.MPC_TILT_X]
+    ty = ref[REF.MPC_TILT_Y]
+    cs_new[CS.TILT_X] = tx
+    cs_new[CS.TILT_X_RATE] = ref[REF.MPC_TILT_X_RATE]
+    cs_new[CS.TILT_Y] = ty
+    cs_new[CS.TILT_Y_RATE] = ref[REF.MPC_TILT_Y_RATE]
+    return cos_psi * ax_e + sin_psi * ay_e, -sin_psi * ax_e + cos_psi * ay_e, tx, ty
+
+
+@kernel
 def mca_step(
     cs: FloatArray, cs_new: FloatArray, ref: FloatArray, c: FloatArray, px: float, py: float,
     vx: float, vy: float, cos_psi: float, sin_psi: float,
@@ -88,7 +108,12 @@ def mca_step(
     Washout (``c[C.WO_ON]``) adds the feedback of the estimated earth-frame displacement
     (``px, py``) and velocity (``vx, vy``), the platform heading given by its cosine and sine.
     Returns (ax demand, ay demand [m/s², platform frame], tilt x, tilt y [rad]).
+
+    With ``c[C.MCA_MODE]`` model-predictive and this step's ``ref[REF.MPC_ON]`` set, the
+    demand is the MPC's instead (:func:`mpc_demand`).
     """
+    if c[C.MCA_MODE] != 0.0 and ref[REF.MPC_ON] != 0.0:
+        return mpc_demand(cs_new, ref, cos_psi, sin_psi)
     dt = c[C.DT]
     g = c[C.G]
     ax_ref = ref[REF.AX]

@@ -38,6 +38,13 @@ class SlipModel(IntEnum):
     MAGIC_FORMULA = 1  # the MF 5.2 tire itself, combined slip
 
 
+class McaMode(IntEnum):
+    """Motion cueing algorithm (``mca.mode``)."""
+
+    CLASSICAL = 0  # tilt coordination + washout (paper §3.1, Fig. 3)
+    MPC = 1  # model-predictive cueing in the hall (wmds_service.control.mpc)
+
+
 class REF(IntEnum):
     """Reference (simulated vehicle) sample per step, vehicle frame."""
 
@@ -47,7 +54,16 @@ class REF(IntEnum):
     YAW_ACC = 3  # rad/s^2
     YAW = 4  # rad, vehicle heading relative to its start
     SPEED = 5  # m/s, vehicle speed (negative when reversing)
-    N = 6
+    # the model-predictive MCA's per-step demand (``mca.mode = mpc``), filled between chunks by
+    # :mod:`wmds_service.control.mpc` (zeros otherwise)
+    MPC_ON = 6  # 1: this step takes the MPC demand; 0: the classical MCA (fallback)
+    MPC_AX_E = 7  # m/s^2, CG acceleration demand, earth frame
+    MPC_AY_E = 8
+    MPC_TILT_X = 9  # rad, tilt angle rendering ax (nose up +)
+    MPC_TILT_X_RATE = 10  # rad/s
+    MPC_TILT_Y = 11  # rad, tilt angle rendering ay (left side up +)
+    MPC_TILT_Y_RATE = 12
+    N = 13
 
 
 class WS(IntEnum):
@@ -169,4 +185,5 @@ class C(IntEnum):
     KI_V_FULL = 68  # m/s, the ax, ay integral gains scale with speed below this (0: off)
     SPIN_DAMP = 69  # N s/m, wheel-spin damping on the measured longitudinal slip velocity
     SPIN_DAMP_V = 70  # m/s, wheel speed from which the spin damping is faded out
-    N = 71
+    MCA_MODE = 71  # 0 classical (tilt coordination + washout), 1 model-predictive (McaMode)
+    N = 72

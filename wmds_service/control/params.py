@@ -21,7 +21,7 @@ from plant.params import (
 )
 from plant.plant_tire import load_plant_tire
 from plant.resources import package_path
-from wmds_service.control.layout import C, RootFinder, SlipModel, StateSource
+from wmds_service.control.layout import C, McaMode, RootFinder, SlipModel, StateSource
 
 DEFAULT_CONTROL_FILE = package_path("wmds_service", "data", "control_default.toml")
 
@@ -134,7 +134,40 @@ class PI:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Mca:
+    """Motion cueing algorithm choice and the model-predictive MCA's parameters
+    (:mod:`wmds_service.control.mpc`; units and sources in control_default.toml)."""
+
+    mode: int = 0  # McaMode: 0 classical, 1 mpc (names accepted on input)
+    preview: int = 1
+    solve_period_s: float = 0.05
+    step_s: float = 0.2
+    horizon_s: float = 3.0
+    prediction_decay_s: float = 1.0
+    hall_radius_m: float = 10.0
+    hall_x_m: float = 0.0
+    hall_y_m: float = 0.0
+    hall_margin_m: float = 0.6
+    hall_faces: int = 12
+    capability_fraction: float = 0.4
+    w_perceived: float = 1.0
+    w_tilt_rate: float = 1.0
+    w_tilt: float = 0.0
+    w_position_1_m2: float = 0.01
+    w_velocity_s2_m2: float = 0.1
+    w_terminal_position_1_m2: float = 10.0
+    w_terminal_velocity_s2_m2: float = 10.0
+    w_jerk_s6_m2: float = 0.001
+    w_tilt_acc_s4: float = 1.0
+    w_slack_1_m2: float = 1.0e5
+    max_iter: int = 100
+    eps: float = 3.0e-3
+    fallback_hold_s: float = 0.5
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class ControlParams:
+    mca: Mca = Mca()
     tilt: Tilt = Tilt()
     washout: Washout = Washout()
     yaw: Yaw = Yaw()
@@ -144,9 +177,33 @@ class ControlParams:
 
 
 CONTROL_SECTIONS: dict[str, type] = {
-    "tilt": Tilt, "washout": Washout, "yaw": Yaw, "mc": MotionControl, "pi": PI,
+    "mca": Mca, "tilt": Tilt, "washout": Washout, "yaw": Yaw, "mc": MotionControl, "pi": PI,
     "observer": Observer}
 STATE_SOURCES = ("calculated", "ideal", "observer")
+MCA_MODES = {m.name.lower(): int(m) for m in McaMode}
+_SWITCH_NAMES = {"true": 1, "false": 0, "on": 1, "off": 0}
+
+
+def _named_values(values: Mapping[str, Any], prefix: str = "mca.") -> dict[str, Any]:
+    """``mca.mode`` by name (classical, mpc) and ``mca.preview`` as true/false, turned into
+    the integers the parameter set holds; anything else passes unchanged (and is checked by
+    the loader). ``values`` maps keys (``prefix`` + name) to values."""
+    out = dict(values)
+    mode_key, preview_key = prefix + "mode", prefix + "preview"
+    mode = out.get(mode_key)
+    if isinstance(mode, str):
+        if mode.strip().lower() not in MCA_MODES:
+            raise ParameterError("mca.mode", f"unknown mode '{mode}'", tuple(MCA_MODES))
+        out[mode_key] = MCA_MODES[mode.strip().lower()]
+    preview = out.get(preview_key)
+    if isinstance(preview, bool):
+        out[preview_key] = int(preview)
+    elif isinstance(preview, str):
+        if preview.strip().lower() not in _SWITCH_NAMES:
+            raise ParameterError("mca.preview", f"expected true or false, got '{preview}'",
+                                 ("true", "false"))
+        out[preview_key] = _SWITCH_NAMES[preview.strip().lower()]
+    return out
 
 
 def control_keys() -> tuple[str, ...]:
@@ -186,8 +243,34 @@ def _validate(p: ControlParams) -> None:
         sec, name = key.split(".")
         if getattr(getattr(p, sec), name) <= 0:
             raise ParameterError(key, "must be > 0")
+    _validate_mca(p.mca)
     if p.tilt.max_angle_rad >= 0.6:
         raise ParameterError("tilt.max_angle_rad", "must be < 0.6 rad")
+
+
+def _validate_mca(m: Mca) -> None:
+    if m.mode not in tuple(McaMode):
+        raise ParameterError("mca.mode", "must be classical (0) or mpc (1)", tuple(MCA_MODES))
+    if m.preview not in (0, 1):
+        raise ParameterError("mca.preview", "must be 0/false or 1/true")
+    for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
+                 "w_perceived", "w_slack_1_m2", "eps", "max_iter"):
+        if not getattr(m, name) > 0:
+            raise ParameterError(f"mca.{name}", f"must be > 0, got {getattr(m, name)}")
+    if m.hall_faces < 4:
+        raise ParameterError("mca.hall_faces", f"must be >= 4, got {m.hall_faces}")
+    if (m.hall_x_m > 0) != (m.hall_y_m > 0):
+        raise ParameterError("mca.hall_x_m", "a rectangular hall needs both hall_x_m and "
+                             "hall_y_m > 0 (0 and 0: the circle of hall_radius_m)")
+    half = min(m.hall_x_m, m.hall_y_m) / 2 if m.hall_x_m > 0 else m.hall_radius_m
+    if m.hall_margin_m >= half:
+        raise ParameterError("mca.hall_margin_m", f"must be below the hall's half size {half} m")
+    if m.capability_fraction > 1.0:
+        raise ParameterError("mca.capability_fraction", "must be <= 1")
+    if m.horizon_s < 2 * m.step_s:
+        raise ParameterError("mca.horizon_s", "must cover at least two MPC steps (mca.step_s)")
+    if m.solve_period_s > m.step_s:
+        raise ParameterError("mca.solve_period_s", "must be <= mca.step_s")
 
 
 def load_control_params(
@@ -195,8 +278,11 @@ def load_control_params(
 ) -> ControlParams:
     """Load the control parameter file and apply dotted overrides (``pi.ki_ax_1_s``)."""
     path = Path(path) if path is not None else DEFAULT_CONTROL_FILE
-    p = ControlParams(**build_sections(read_toml(path), CONTROL_SECTIONS, str(path)))
-    p = replace_dotted(p, CONTROL_SECTIONS, overrides or {})
+    data = read_toml(path)
+    if isinstance(data.get("mca"), dict):
+        data = {**data, "mca": _named_values(data["mca"], prefix="")}
+    p = ControlParams(**build_sections(data, CONTROL_SECTIONS, str(path)))
+    p = replace_dotted(p, CONTROL_SECTIONS, _named_values(overrides or {}))
     _validate(p)
     return p
 
@@ -281,6 +367,7 @@ def build_control_vector(
     c[C.KI_V_FULL] = pi.ki_full_speed_m_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
+    c[C.MCA_MODE] = control.mca.mode
     return c
 
 
