@@ -181,7 +181,7 @@ def compute_metrics(
     t = result.t_s
     ax, ay, yz = result.perceived()
     finite = bool(np.isfinite(result.states).all() and np.isfinite(result.outputs).all())
-    return {
+    out: dict[str, Any] = {
         "scenario": ref.name,
         "source": ref.source,
         "setup": result.setup.name,
@@ -202,3 +202,7 @@ def compute_metrics(
         "actuators": actuators(result),
         "tracking": tracking(result),
     }
+    if result.cueing is not None:
+        # the model-predictive MCA's solves, fall backs and solve times (mca.mode = mpc)
+        out["mca"] = dict(result.cueing)
+    return out

@@ -52,7 +52,7 @@ from wmds_service.simulation import SimulationResult, simulate
 FrameCallback = Callable[[dict[str, float]], None]
 MAX_DURATION_S = 3600.0
 # run-level keys that are neither plant nor control parameters
-RUN_KEYS = ("workspace.limit_m",)
+RUN_KEYS = ("workspace.limit_m", "workspace.hall_m")
 
 
 def list_scenarios() -> list[ScenarioInfo]:
@@ -68,6 +68,22 @@ def parameter_keys() -> tuple[str, ...]:
     return (*plant_keys(), *control_keys(), *RUN_KEYS)
 
 
+def _hall_size(value: Any) -> tuple[float, float]:
+    """``workspace.hall_m``: a rectangular hall [Lx, Ly] in m, as a two-number list or the
+    string "LxxLy" / "Lx,Ly" (the command line's --set)."""
+    items: Any = value
+    if isinstance(value, str):
+        items = value.lower().replace("x", ",").split(",")
+    try:
+        lx, ly = (float(v) for v in items)
+    except (TypeError, ValueError):
+        raise InputError("params.workspace.hall_m",
+                         f"expected [Lx, Ly] in m (or 'LxxLy'), got {value!r}") from None
+    if not (math.isfinite(lx) and math.isfinite(ly) and lx > 0 and ly > 0):
+        raise InputError("params.workspace.hall_m", f"must be two lengths > 0, got {value!r}")
+    return lx, ly
+
+
 def _split_params(params: Mapping[str, Any]) -> tuple[dict, dict, dict]:
     plant: dict[str, Any] = {}
     control: dict[str, Any] = {}
@@ -76,6 +92,9 @@ def _split_params(params: Mapping[str, Any]) -> tuple[dict, dict, dict]:
     for key, value in params.items():
         if key not in valid:
             raise InputError(f"params.{key}", "unknown parameter", valid)
+        if key == "workspace.hall_m":
+            run[key] = _hall_size(value)
+            continue
         if isinstance(value, bool) or not isinstance(value, int | float | str):
             raise InputError(f"params.{key}", f"expected a number, got {value!r}")
         if isinstance(value, float) and not math.isfinite(value):
@@ -129,17 +148,26 @@ def _resolve_parameters(
             raise InputError("duration_s", f"must be a number in (0, {MAX_DURATION_S}] s, "
                              f"got {duration_s!r}")
     plant_o, control_o, run_o = _split_params(params)
+    limit = run_o.get("workspace.limit_m")
+    if limit is not None and not (isinstance(limit, int | float) and limit > 0):
+        raise InputError("params.workspace.limit_m", f"must be > 0, got {limit!r}")
     # paper maneuvers: tilt coordination and washout off (paper §4); traffic, files: on
     cue = 1 if cueing_on_by_default else 0
     control_o = {"tilt.enabled": cue, "washout.enabled": cue, **control_o}
+    # the job's hall is the MPC's hall constraint (unless the mca keys set it themselves);
+    # classical jobs keep their parameter set (and hash) as before
+    mpc = str(control_o.get("mca.mode", "")).strip().lower() in ("mpc", "1", "1.0")
+    if mpc and isinstance(limit, int | float):
+        control_o.setdefault("mca.hall_radius_m", limit)
+    if mpc and "workspace.hall_m" in run_o:
+        lx, ly = run_o["workspace.hall_m"]
+        control_o.setdefault("mca.hall_x_m", lx)
+        control_o.setdefault("mca.hall_y_m", ly)
     try:
         plant = apply_overrides(load_plant_params(), plant_o)
         control = load_control_params(overrides=control_o)
     except ParameterError as exc:
         raise InputError(f"params.{exc.key}", str(exc), exc.choices) from exc
-    limit = run_o.get("workspace.limit_m")
-    if limit is not None and not (isinstance(limit, int | float) and limit > 0):
-        raise InputError("params.workspace.limit_m", f"must be > 0, got {limit!r}")
     return _Resolved(plant, control, float(limit) if limit is not None else None)
 
 

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from wmds_service.cli import (
     bench,
+    compare_cueing,
     params,
     regress,
     reproduce,
@@ -33,6 +34,7 @@ COMMANDS: tuple[Command, ...] = (
     sweep.COMMAND,
     bench.COMMAND,
     scenarios_report.COMMAND,
+    compare_cueing.COMMAND,
     tune.COMMAND,
 )
 

@@ -121,6 +121,16 @@ def _octagon() -> tuple[FloatArray, float]:
     return np.column_stack((np.cos(ang), np.sin(ang))), math.cos(math.pi / OCTAGON)
 
 
+def _distribution(times_s: list[float]) -> dict[str, float]:
+    """mean, p50, p90, p99, max [ms] of a list of durations [s] (zeros when empty)."""
+    t = np.asarray(times_s, dtype=np.float64) * 1e3
+    if t.size == 0:
+        return {"mean": 0.0, "p50": 0.0, "p90": 0.0, "p99": 0.0, "max": 0.0}
+    return {"mean": float(t.mean()), "p50": float(np.percentile(t, 50)),
+            "p90": float(np.percentile(t, 90)), "p99": float(np.percentile(t, 99)),
+            "max": float(t.max())}
+
+
 @dataclass
 class MpcStats:
     """Counters of a run (``metrics.json["mca"]``)."""
@@ -129,22 +139,20 @@ class MpcStats:
     solved: int = 0
     fallback_shifted: int = 0
     fallback_classical: int = 0
-    solve_times_s: list[float] = field(default_factory=list)
+    solve_times_s: list[float] = field(default_factory=list)  # wall clock, update + solve
+    solve_cpu_s: list[float] = field(default_factory=list)  # this thread's CPU time
     iterations: list[int] = field(default_factory=list)
     slack_max_m: float = 0.0
 
     def as_dict(self, preview: bool, period_s: float, step_s: float, horizon_n: int,
                 limits: PlatformLimits) -> dict[str, Any]:
-        t = np.asarray(self.solve_times_s) * 1e3
-        pct = (lambda q: float(np.percentile(t, q))) if t.size else (lambda q: 0.0)
         return {
             "mode": "mpc", "preview": preview, "solve_period_s": period_s, "step_s": step_s,
             "horizon_steps": horizon_n, "solves": self.solves, "solved": self.solved,
             "fallback_shifted": self.fallback_shifted,
             "fallback_classical": self.fallback_classical,
-            "solve_time_ms": {"mean": float(t.mean()) if t.size else 0.0, "p50": pct(50),
-                              "p90": pct(90), "p99": pct(99),
-                              "max": float(t.max()) if t.size else 0.0},
+            "solve_time_ms": _distribution(self.solve_times_s),
+            "solve_cpu_ms": _distribution(self.solve_cpu_s),
             "iterations_mean": float(np.mean(self.iterations)) if self.iterations else 0.0,
             "hall_slack_max_m": self.slack_max_m,
             "accel_limit_m_s2": limits.accel_m_s2, "jerk_limit_m_s3": limits.jerk_m_s3,
@@ -482,11 +490,18 @@ class CueingMpc:
         lo[self.oto_rows] = rhs
         hi[self.oto_rows] = rhs
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         if self.update_a:
             self.solver.update(l=lo, u=hi, Ax=ax_vals, Ax_idx=self.psi_idx)
         else:
             self.solver.update(l=lo, u=hi)
-        res = self.solver.solve()
+        cold = self.stats.solves == 0
+        if cold:  # no warm start yet: the first solve may take longer
+            self.solver.update_settings(max_iter=10 * int(self.control.mca.max_iter))
+        res = self.solver.solve(raise_error=False)
+        if cold:
+            self.solver.update_settings(max_iter=int(self.control.mca.max_iter))
+        self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)
         self.stats.solves += 1
         status = res.info.status_val
@@ -536,14 +551,20 @@ class CueingMpc:
                 a *= a_lim / na
             for ax in range(2):
                 u = min(acc_max, max(-acc_max, float(uacc[ax])))
-                # stop before the angle limit at the acceleration limit
-                if w[ax] != 0.0:
-                    sgn = math.copysign(1.0, w[ax])
-                    room = ang_max - sgn * th[ax]
-                    if w[ax] * w[ax] / (2.0 * acc_max) >= room - abs(w[ax]) * dt:
-                        u = -sgn * acc_max
                 w_new = min(rate_max, max(-rate_max, w[ax] + u * dt))
-                th[ax] = th[ax] + 0.5 * (w[ax] + w_new) * dt
+                # never faster toward a limit than can stop at it under acc_max (the QP holds
+                # this only to its tolerance): cap the rate by sqrt(2 acc room), the room
+                # taken after a step at the fastest rate this step can reach
+                for sgn in (1.0, -1.0):
+                    room = ang_max - sgn * th[ax] - (abs(w[ax]) + acc_max * dt) * dt
+                    cap = math.sqrt(2.0 * acc_max * max(0.0, room))
+                    if sgn * w_new > cap:
+                        w_new = sgn * max(cap, sgn * w[ax] - acc_max * dt)
+                th_new = th[ax] + 0.5 * (w[ax] + w_new) * dt
+                if abs(th_new) > ang_max:  # within one step of the limit: rest on it
+                    th_new = math.copysign(ang_max, th_new)
+                    w_new = 0.0
+                th[ax] = th_new
                 w[ax] = w_new
             refs[k, REF.MPC_ON] = 1.0
             refs[k, REF.MPC_AX_E] = a[0]

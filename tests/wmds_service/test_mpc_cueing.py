@@ -1,0 +1,178 @@
+"""Model-predictive cueing (``mca.mode = mpc``): hall, tilt limits, perceived error, fall backs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from plant.layout import X
+from plant.params import ParameterError, load_plant_params
+from wmds_service.control.layout import D
+from wmds_service.control.mpc import hall_faces, platform_limits
+from wmds_service.control.params import get_setup, load_control_params, static_loaded_radius_m
+from wmds_service.metrics import compute_metrics
+from wmds_service.perception import perception_metrics
+from wmds_service.reference import ReferenceMotion
+from wmds_service.simulation import simulate
+
+PLANT = load_plant_params()
+DT = PLANT.solver.dt_s
+SETUP = get_setup("dynCLC")
+
+
+def reference(ax: np.ndarray, ay: np.ndarray, name: str = "synthetic") -> ReferenceMotion:
+    """A planar reference from its accelerations (heading fixed: the MCA reads ax, ay)."""
+    n = ax.shape[0]
+    t = np.arange(n) * DT
+    speed = 5.0 + np.cumsum(ax) * DT
+    z = np.zeros(n)
+    return ReferenceMotion(name=name, source="test", description="", dt_s=DT, t_s=t,
+                           x_m=np.cumsum(speed) * DT, y_m=z.copy(), yaw_rad=z.copy(),
+                           speed_m_s=speed, ax_m_s2=ax, ay_m_s2=ay, yaw_rate_rad_s=z.copy(),
+                           yaw_acc_rad_s2=z.copy())
+
+
+def control(**mca: float | str) -> object:
+    return load_control_params(overrides={f"mca.{k}": v for k, v in mca.items()})
+
+
+def distance(result) -> np.ndarray:
+    px = result.states[:, X.POS_X].astype(np.float64)
+    py = result.states[:, X.POS_Y].astype(np.float64)
+    return np.hypot(px - px[0], py - py[0])
+
+
+def test_mode_names_and_errors() -> None:
+    assert load_control_params().mca.mode == 0
+    assert load_control_params(overrides={"mca.mode": "mpc"}).mca.mode == 1
+    assert load_control_params(overrides={"mca.mode": 1, "mca.preview": "false"}).mca.preview == 0
+    with pytest.raises(ParameterError) as exc:
+        load_control_params(overrides={"mca.mode": "fancy"})
+    assert exc.value.key == "mca.mode" and "mpc" in exc.value.choices
+    with pytest.raises(ParameterError, match="mca.preview"):
+        load_control_params(overrides={"mca.preview": "maybe"})
+    with pytest.raises(ParameterError, match="mca.hall_x_m"):
+        load_control_params(overrides={"mca.hall_x_m": 20.0})
+
+
+def test_platform_limits_from_the_plant() -> None:
+    c = load_control_params()
+    lim = platform_limits(PLANT, c)
+    g = 9.80665
+    assert lim.accel_friction_m_s2 == pytest.approx(c.mc.friction_limit * g)
+    # 3 hub motors at 1125 N m (paper Table 3) on the loaded radius, 1200 kg (Table 2)
+    r = static_loaded_radius_m(PLANT)
+    assert 0.12 < r < 0.15
+    assert lim.accel_motor_m_s2 == pytest.approx(3 * 1125.0 / (r * 1200.0), rel=1e-12)
+    assert lim.accel_m_s2 == pytest.approx(c.mca.capability_fraction * lim.accel_friction_m_s2)
+    assert lim.jerk_m_s3 == pytest.approx(lim.accel_m_s2 * c.mc.low_speed_m_s / 0.3277, rel=1e-3)
+
+
+def test_hall_polygon_lies_inside_the_circle() -> None:
+    c = control(hall_radius_m=10.0, hall_margin_m=0.5, hall_faces=12)
+    n, b = hall_faces(c)
+    # the polygon's vertices (intersections of neighbouring faces) lie on r = 9.5
+    for i in range(n.shape[0]):
+        j = (i + 1) % n.shape[0]
+        v = np.linalg.solve(np.vstack((n[i], n[j])), np.array([b[i], b[j]]))
+        assert math.hypot(*v) == pytest.approx(9.5, rel=1e-12)
+    n, b = hall_faces(control(hall_x_m=20.0, hall_y_m=12.0, hall_margin_m=0.5))
+    assert sorted(b) == [5.5, 5.5, 9.5, 9.5]
+
+
+def test_hall_holds_on_a_long_straight_acceleration() -> None:
+    """4 m/s^2 for 25 s: the tilt gives 1.95 m/s^2, the classical washout lets the rest
+    drive the base far out of a 5 m hall; the MPC stays inside."""
+    n = int(25.0 / DT) + 1
+    ref = reference(np.full(n, 4.0), np.zeros(n))
+    classical = simulate(ref, SETUP, PLANT, load_control_params())
+    assert distance(classical).max() > 8.0  # the scenario does push out
+    res = simulate(ref, SETUP, PLANT, control(mode="mpc", hall_radius_m=5.0))
+    assert np.isfinite(res.states).all()
+    assert distance(res).max() <= 5.0
+    assert res.cueing is not None and res.cueing["fallback_classical"] == 0
+
+
+def test_step_tracked_up_to_the_tilt_limit_and_no_further() -> None:
+    n = int(12.0 / DT) + 1
+    ay = np.where(np.arange(n) * DT >= 1.0, 3.0, 0.0)
+    ref = reference(np.zeros(n), ay)
+    c = control(mode="mpc")
+    res = simulate(ref, SETUP, PLANT, c, record_dtype=np.float64)
+    tilt = res.diagnostics[:, D.TILT_Y]
+    rate = np.diff(tilt, prepend=0.0) / DT
+    assert tilt.max() >= 0.19  # up to the limit (3 m/s^2 needs more than 0.2 rad)
+    assert np.abs(tilt).max() <= c.tilt.max_angle_rad + 1e-12
+    assert np.abs(rate).max() <= c.tilt.max_rate_rad_s + 1e-9
+    assert np.abs(np.diff(rate)).max() / DT <= c.tilt.max_acc_rad_s2 * (1 + 1e-6)
+
+
+def test_mpc_beats_classical_with_the_boundary_far_away() -> None:
+    n = int(20.0 / DT) + 1
+    t = np.arange(n) * DT
+    ax = 2.5 * np.exp(-((t - 5.0) / 1.5) ** 2) - 2.0 * np.exp(-((t - 13.0) / 2.0) ** 2)
+    ay = 2.0 * np.sin(2 * math.pi * 0.15 * t) * (t > 2.0)
+    ref = reference(ax, ay)
+    classical = perception_metrics(simulate(ref, SETUP, PLANT, load_control_params()))
+    mpc = perception_metrics(simulate(ref, SETUP, PLANT, control(
+        mode="mpc", preview="true", hall_radius_m=1000.0)))
+    assert mpc["score"] < classical["score"]
+    assert mpc["fx"]["rms_error"] < classical["fx"]["rms_error"]
+
+
+def test_solver_failure_falls_back_and_the_run_ends_finite(monkeypatch) -> None:
+    import osqp
+
+    real = osqp.OSQP
+    calls = [0]
+
+    class Failing:
+        """The real solver, whose solves from the 4th on stop at the iteration limit."""
+
+        def __init__(self) -> None:
+            self._s = real()
+
+        def setup(self, *a, **kw):
+            return self._s.setup(*a, **kw)
+
+        def update(self, **kw):
+            return self._s.update(**kw)
+
+        def update_settings(self, **kw):
+            return self._s.update_settings(**kw)
+
+        def solve(self, **kw):
+            calls[0] += 1
+            res = self._s.solve(**kw)
+            if calls[0] > 3:
+                res.info.status_val = osqp.SolverStatus.OSQP_MAX_ITER_REACHED
+            return res
+
+    monkeypatch.setattr(osqp, "OSQP", Failing)
+    n = int(3.0 / DT) + 1
+    ref = reference(np.full(n, 1.0), np.full(n, 0.5))
+    res = simulate(ref, SETUP, PLANT, control(mode="mpc", fallback_hold_s=0.5))
+    m = compute_metrics(res, overrides={})
+    assert m["finite"]
+    c = m["mca"]
+    period = 0.05
+    assert c["solves"] == round(3.0 / period)
+    assert c["solved"] == 3
+    # the previous plan carries on for 0.5 s (~9 periods after the 3rd solve), then classical
+    assert 7 <= c["fallback_shifted"] <= 10
+    assert c["fallback_classical"] == c["solves"] - 3 - c["fallback_shifted"]
+    # the classical fall back moves the tilt toward the reference again
+    assert res.diagnostics[-1, D.TILT_X] > 0.0
+
+
+def test_iteration_limit_falls_back_to_classical() -> None:
+    n = int(2.0 / DT) + 1
+    ref = reference(np.full(n, 1.0), np.zeros(n))
+    cl = simulate(ref, SETUP, PLANT, load_control_params())
+    res = simulate(ref, SETUP, PLANT, control(mode="mpc", max_iter=1))
+    assert res.cueing is not None
+    assert res.cueing["solved"] == 0 and res.cueing["fallback_classical"] == res.cueing["solves"]
+    # every step classical: the same run as the classical MCA
+    np.testing.assert_array_equal(res.states, cl.states)
