@@ -149,7 +149,7 @@ class Mca:
     hall_y_m: float = 0.0
     hall_margin_m: float = 0.6
     hall_faces: int = 12
-    capability_fraction: float = 0.4
+    capability_fraction: float = 0.25
     w_perceived: float = 1.0
     w_tilt_rate: float = 1.0
     w_tilt: float = 0.0
@@ -160,7 +160,7 @@ class Mca:
     w_jerk_s6_m2: float = 0.001
     w_tilt_acc_s4: float = 1.0
     w_slack_1_m2: float = 1.0e5
-    max_iter: int = 100
+    max_iter: int = 150
     eps: float = 3.0e-3
     fallback_hold_s: float = 0.5
 
