@@ -176,3 +176,24 @@ def test_iteration_limit_falls_back_to_classical() -> None:
     assert res.cueing["solved"] == 0 and res.cueing["fallback_classical"] == res.cueing["solves"]
     # every step classical: the same run as the classical MCA
     np.testing.assert_array_equal(res.states, cl.states)
+
+
+def test_job_hall_reaches_the_mpc_and_bad_halls_are_named() -> None:
+    from wmds_service.errors import InputError
+    from wmds_service.runner import prepare_job
+
+    job = prepare_job("standstill", "dynCLC", 1.0, {"mca.mode": "mpc", "workspace.limit_m": 7.5})
+    assert job.control.mca.mode == 1 and job.control.mca.hall_radius_m == 7.5
+    # a classical job's parameter set is untouched by the hall
+    cl = prepare_job("standstill", "dynCLC", 1.0, {"workspace.limit_m": 7.5})
+    assert cl.control == prepare_job("standstill", "dynCLC", 1.0).control
+    rect = prepare_job("standstill", "dynCLC", 1.0, {"mca.mode": "mpc",
+                                                     "workspace.hall_m": "20x12"})
+    assert (rect.control.mca.hall_x_m, rect.control.mca.hall_y_m) == (20.0, 12.0)
+    for bad in ("20", "20x-1", "axb"):
+        with pytest.raises(InputError) as exc:
+            prepare_job("standstill", "dynCLC", 1.0, {"workspace.hall_m": bad})
+        assert exc.value.field == "params.workspace.hall_m"
+    with pytest.raises(InputError) as exc:
+        prepare_job("standstill", "dynCLC", 1.0, {"mca.mode": "hexapod"})
+    assert exc.value.field == "params.mca.mode" and "mpc" in exc.value.choices

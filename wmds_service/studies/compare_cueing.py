@@ -135,8 +135,8 @@ def table(report: dict[str, Any]) -> str:
         c, m, n = r["classical"], r["mpc"], r["mpc_nopreview"]
         t = sc["targets"]
 
-        def rel(x: dict[str, Any]) -> str:
-            return f"{x['score']:.2f} ({100 * (x['score'] / c['score'] - 1):+.0f} %)"
+        def rel(x: dict[str, Any], base: float = c["score"]) -> str:
+            return f"{x['score']:.2f} ({100 * (x['score'] / base - 1):+.0f} %)"
 
         marks = " ".join("✓" if t[k] else "✗" for k in (
             "preview_score_30pct", "inside_hall", "false_cues_not_higher",
