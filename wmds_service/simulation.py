@@ -80,9 +80,15 @@ class SimulationResult:
 
 
 def params_hash(plant: PlantParams, control: ControlParams, setup: Setup) -> str:
-    """sha256 of the full parameter set and setup (identifies a configuration)."""
+    """sha256 of the full parameter set and setup (identifies a configuration).
+
+    With the classical MCA the ``mca`` section (the MPC's parameters, which then do not act)
+    is left out, so a classical configuration keeps the hash it had before the MPC existed."""
+    ctrl = asdict(control)
+    if control.mca.mode == McaMode.CLASSICAL:
+        del ctrl["mca"]
     blob = json.dumps(
-        {"plant": asdict(plant), "control": asdict(control), "setup": asdict(setup)},
+        {"plant": asdict(plant), "control": ctrl, "setup": asdict(setup)},
         sort_keys=True,
     )
     return hashlib.sha256(blob.encode()).hexdigest()
