@@ -160,7 +160,7 @@ class Mca:
     w_jerk_s6_m2: float = 0.001
     w_tilt_acc_s4: float = 1.0
     w_slack_1_m2: float = 1.0e5
-    max_iter: int = 150
+    max_iter: int = 400
     eps: float = 3.0e-3
     fallback_hold_s: float = 0.5
 
