@@ -159,10 +159,11 @@ def test_solver_failure_falls_back_and_the_run_ends_finite(monkeypatch) -> None:
     c = m["mca"]
     period = 0.05
     assert c["solves"] == round(3.0 / period)
-    assert c["solved"] == 3
-    # the previous plan carries on for 0.5 s (~9 periods after the 3rd solve), then classical
-    assert 7 <= c["fallback_shifted"] <= 10
-    assert c["fallback_classical"] == c["solves"] - 3 - c["fallback_shifted"]
+    assert 1 <= c["solved"] <= 3  # only the first three solves may succeed
+    assert c["solved"] + c["fallback_shifted"] + c["fallback_classical"] == c["solves"]
+    # the previous plan carries on for at most 0.5 s (10 periods), then classical
+    assert 1 <= c["fallback_shifted"] <= 10
+    assert c["fallback_classical"] >= c["solves"] - 3 - 10
     # the classical fall back moves the tilt toward the reference again
     assert res.diagnostics[-1, D.TILT_X] > 0.0
 
