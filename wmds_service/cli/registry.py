@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from wmds_service.cli import (
     bench,
+    compare_cueing,
     params,
     regress,
     reproduce,
@@ -35,6 +36,7 @@ COMMANDS: tuple[Command, ...] = (
     tire_study.COMMAND,
     bench.COMMAND,
     scenarios_report.COMMAND,
+    compare_cueing.COMMAND,
     tune.COMMAND,
 )
 

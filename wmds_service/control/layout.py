@@ -38,6 +38,13 @@ class SlipModel(IntEnum):
     MAGIC_FORMULA = 1  # the MF 5.2 tire itself, combined slip
 
 
+class McaMode(IntEnum):
+    """Motion cueing algorithm (``mca.mode``)."""
+
+    CLASSICAL = 0  # tilt coordination + washout (paper §3.1, Fig. 3)
+    MPC = 1  # model-predictive cueing in the hall (wmds_service.control.mpc)
+
+
 class REF(IntEnum):
     """Reference (simulated vehicle) sample per step, vehicle frame."""
 
@@ -47,7 +54,16 @@ class REF(IntEnum):
     YAW_ACC = 3  # rad/s^2
     YAW = 4  # rad, vehicle heading relative to its start
     SPEED = 5  # m/s, vehicle speed (negative when reversing)
-    N = 6
+    # the model-predictive MCA's per-step demand (``mca.mode = mpc``), filled between chunks by
+    # :mod:`wmds_service.control.mpc` (zeros otherwise)
+    MPC_ON = 6  # 1: this step takes the MPC demand; 0: the classical MCA (fallback)
+    MPC_AX_E = 7  # m/s^2, CG acceleration demand, earth frame
+    MPC_AY_E = 8
+    MPC_TILT_X = 9  # rad, tilt angle rendering ax (nose up +)
+    MPC_TILT_X_RATE = 10  # rad/s
+    MPC_TILT_Y = 11  # rad, tilt angle rendering ay (left side up +)
+    MPC_TILT_Y_RATE = 12
+    N = 13
 
 
 class WS(IntEnum):
@@ -171,4 +187,5 @@ class C(IntEnum):
     SPIN_DAMP_V = 70  # m/s, wheel speed from which the spin damping is faded out
     STEER_JERK = 71  # m/s^3, washout on: steer demand force-rate bound m j per wheel (0: off)
     SIGMA_Y = 72  # m, lateral relaxation length of the tire (the steer bound's slip lag)
-    N = 73
+    MCA_MODE = 73  # 0 classical (tilt coordination + washout), 1 model-predictive (McaMode)
+    N = 74
