@@ -46,6 +46,7 @@ from wmds_service.outputs import write_mcap, write_metrics, write_plots
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import ScenarioInfo, file_spec, get_scenario, resolve
 from wmds_service.scenarios import list_scenarios as _list_scenarios
+from wmds_service.scenarios.sumocfg_source import SUMOCFG_SOURCE, ConfigRun, make_spec
 from wmds_service.scenarios.trajectory_file import FILE_SOURCE
 from wmds_service.simulation import SimulationResult, simulate
 
@@ -172,6 +173,26 @@ def prepare_trajectory_job(
     if duration_s is not None and duration_s < ref.duration_s:
         ref = ref.truncated(duration_s)
     job = JobConfig(scenario=FILE_SOURCE.info(ref), setup_name=setup, plant=r.plant,
+                    control=r.control, duration_s=duration_s, overrides=params,
+                    workspace_limit_m=r.workspace_limit_m, spec=spec)
+    return job, ref
+
+
+def prepare_sumo_config_job(
+    run: ConfigRun, setup: str, duration_s: float | None = None,
+    params: Mapping[str, Any] | None = None, seed: int = 0,
+) -> tuple[JobConfig, ReferenceMotion]:
+    """A job on one vehicle of a SUMO configuration (source ``sumocfg``, see
+    :mod:`wmds_service.scenarios.sumocfg_source`): cueing on by default, as for traffic.
+    Bad config, ego or window raise :class:`InputError` (fields ``sumo_config``, ``ego``,
+    ``begin_s``, ``end_s``); a SUMO failure while running raises ``ScenarioError``."""
+    params = dict(params or {})
+    r = _resolve_parameters(SUMOCFG_SOURCE.cueing_on_by_default, setup, duration_s, params)
+    spec = make_spec(run)
+    ref = resolve(spec, allow_files=True).reference(r.plant.solver.dt_s, seed)
+    if duration_s is not None and duration_s < ref.duration_s:
+        ref = ref.truncated(duration_s)
+    job = JobConfig(scenario=SUMOCFG_SOURCE.info(ref), setup_name=setup, plant=r.plant,
                     control=r.control, duration_s=duration_s, overrides=params,
                     workspace_limit_m=r.workspace_limit_m, spec=spec)
     return job, ref

@@ -3,16 +3,33 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from wmds_service.cli.command import Command, parse_set
+from wmds_service.errors import InputError
+
+if TYPE_CHECKING:
+    from wmds_service.scenarios.sumocfg_source import ConfigRun
 
 
 def add_arguments(r: argparse.ArgumentParser) -> None:
     src = r.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", help="scenario name (see `wmds scenarios`)")
     src.add_argument("--trajectory", help="uploaded trajectory file (CSV or MCAP)")
+    src.add_argument("--sumo-config", metavar="PATH.sumocfg",
+                     help="a SUMO scenario of your own; needs --ego or --maneuver")
+    r.add_argument("--ego", help="with --sumo-config: the vehicle id to drive")
+    r.add_argument("--begin", type=float, default=None,
+                   help="with --sumo-config: start of the window (simulation time, s; "
+                        "default the ego's departure)")
+    r.add_argument("--end", type=float, default=None,
+                   help="with --sumo-config: end of the window (simulation time, s; "
+                        "default the ego's arrival)")
+    r.add_argument("--maneuver", type=int, default=None, metavar="INDEX",
+                   help="with --sumo-config: run row INDEX of `wmds sumo-maneuvers` "
+                        "(with a lead-in) instead of --ego/--begin/--end")
     r.add_argument("--setup", default="dynCLC", help="kinOLC, dynOLC, kinCLC, dynCLC")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="parameter override (see `wmds params`), repeatable")
@@ -48,11 +65,40 @@ def summary_table(metrics: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def sumo_config_run(args: argparse.Namespace) -> ConfigRun:
+    """The ego and window of ``--sumo-config`` (from ``--ego/--begin/--end``, or from the
+    mined maneuver ``--maneuver``)."""
+    if args.maneuver is not None:
+        if args.ego is not None or args.begin is not None or args.end is not None:
+            raise InputError("--maneuver", "give either --maneuver or --ego/--begin/--end")
+        from wmds_service.scenarios.maneuvers import maneuver_run
+
+        return maneuver_run(args.sumo_config, args.maneuver, seed=args.seed)
+    from wmds_service.scenarios.sumocfg_source import ConfigRun
+
+    if args.ego is None:
+        raise InputError("--ego", "--sumo-config needs --ego VEHICLE_ID (or --maneuver "
+                         "INDEX, see `wmds sumo-maneuvers`)")
+    return ConfigRun(args.sumo_config, args.ego, args.begin, args.end)
+
+
 def run(args: argparse.Namespace) -> int:
     from wmds_service.runner import prepare_job, prepare_trajectory_job, run_job, write_artifacts
 
     params = parse_set(args.set)
-    if args.trajectory is not None:
+    if args.sumo_config is None:
+        for flag in ("ego", "begin", "end", "maneuver"):
+            if getattr(args, flag) is not None:
+                raise InputError(f"--{flag}", "is used only with --sumo-config")
+    if args.sumo_config is not None:
+        from wmds_service.runner import prepare_sumo_config_job
+
+        run_spec = sumo_config_run(args)
+        job, ref = prepare_sumo_config_job(run_spec, args.setup, args.duration, params,
+                                           seed=args.seed)
+        print(ref.description.split("; ")[-1], file=sys.stderr)
+        result, metrics = run_job(job, reference=ref, seed=args.seed)
+    elif args.trajectory is not None:
         job, ref = prepare_trajectory_job(Path(args.trajectory), args.setup, args.duration,
                                           params)
         result, metrics = run_job(job, reference=ref, seed=args.seed)

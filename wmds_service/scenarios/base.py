@@ -19,7 +19,7 @@ import numpy as np
 from wmds_service.processes.launcher import ChildFailed, run_target
 from wmds_service.reference import ReferenceMotion
 
-SOURCES: tuple[str, ...] = ("paper", "sumo", "highway-env", "file")
+SOURCES: tuple[str, ...] = ("paper", "sumo", "highway-env", "file", "sumocfg")
 #: Wall-clock limit of one traffic simulation in its child process (s).
 SIMULATION_TIMEOUT_S = 600.0
 

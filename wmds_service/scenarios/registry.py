@@ -2,10 +2,12 @@
 
 Sources, in listing order (:data:`SOURCES`): ``paper`` (:mod:`.paper`), ``sumo`` and
 ``highway-env`` (:mod:`.traffic`, simulated by :mod:`.sumo_source` and
-:mod:`.highway_source`), ``file`` (:mod:`.trajectory_file`).
+:mod:`.highway_source`), ``file`` (:mod:`.trajectory_file`), ``sumocfg`` (a user's SUMO
+configuration, :mod:`.sumocfg_source`).
 
 A *spec* is either the name of a library scenario (``horizontal8``, ``sumo-right-turn``)
-or ``file:<path>`` for a trajectory file. File specs are accepted only where the caller
+or ``file:<path>`` for a trajectory file, or ``sumocfg:<path>?ego=<id>[&begin=..&end=..]``
+for one vehicle of a SUMO configuration. File specs are accepted only where the caller
 says so (``allow_files=True``: the CLI's ``--trajectory``), never for a name that came from
 a job request, so a service client cannot make the server read its files.
 """
@@ -20,6 +22,7 @@ from wmds_service.errors import InputError
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios.base import ScenarioInfo, ScenarioSource
 from wmds_service.scenarios.paper import PAPER_SOURCE
+from wmds_service.scenarios.sumocfg_source import SUMOCFG_PREFIX, SUMOCFG_SOURCE
 from wmds_service.scenarios.traffic import TRAFFIC_SOURCES
 from wmds_service.scenarios.trajectory_file import FILE_PREFIX, FILE_SOURCE
 
@@ -27,7 +30,8 @@ __all__ = ["SOURCES", "Resolved", "build_reference", "file_spec", "get_scenario"
            "get_source", "list_scenarios", "resolve"]
 
 #: Every scenario source by kind, in listing order.
-_ALL: tuple[ScenarioSource, ...] = (PAPER_SOURCE, *TRAFFIC_SOURCES.values(), FILE_SOURCE)
+_ALL: tuple[ScenarioSource, ...] = (PAPER_SOURCE, *TRAFFIC_SOURCES.values(), FILE_SOURCE,
+                                        SUMOCFG_SOURCE)
 SOURCES: Mapping[str, ScenarioSource] = {s.kind: s for s in _ALL}
 _BY_NAME: dict[str, ScenarioSource] = {}
 for _source in SOURCES.values():
@@ -107,6 +111,11 @@ def resolve(spec: str, *, allow_files: bool = False) -> Resolved:
             raise InputError("scenario", f"'{spec}': the file spec names no file "
                              f"(expected '{FILE_PREFIX}<path>')")
         return Resolved(FILE_SOURCE, path)
+    if isinstance(spec, str) and spec.startswith(SUMOCFG_PREFIX):
+        if not allow_files:
+            raise InputError("scenario", f"'{spec}': SUMO configurations are not accepted "
+                             "here, only library scenarios", _names())
+        return Resolved(SUMOCFG_SOURCE, spec[len(SUMOCFG_PREFIX):])
     raise InputError("scenario", f"unknown scenario '{spec}'", _names())
 
 

@@ -28,7 +28,8 @@ EXPECTED_SOURCES = {
 
 
 def test_sources_are_the_declared_kinds_in_listing_order() -> None:
-    assert tuple(registry.SOURCES) == base.SOURCES == ("paper", "sumo", "highway-env", "file")
+    assert tuple(registry.SOURCES) == base.SOURCES == ("paper", "sumo", "highway-env", "file",
+                                                         "sumocfg")
     for kind, source in registry.SOURCES.items():
         assert source.kind == kind
         assert all(info.source == kind for info in source.scenarios.values())
