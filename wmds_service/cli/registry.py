@@ -15,6 +15,7 @@ from wmds_service.cli import (
     scenarios,
     scenarios_report,
     setups,
+    sumo_maneuvers,
     sweep,
     tune,
 )
@@ -33,6 +34,7 @@ COMMANDS: tuple[Command, ...] = (
     sweep.COMMAND,
     bench.COMMAND,
     scenarios_report.COMMAND,
+    sumo_maneuvers.COMMAND,
     tune.COMMAND,
 )
 
