@@ -43,6 +43,7 @@ from wmds_service.scenarios.sumocfg_source import (
     ConfigRun,
     check_config,
     from_child,
+    load_check,
     start_sumo,
     sumo_errors,
 )
@@ -112,6 +113,7 @@ def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:
         SUMO failed while running.
     """
     path = check_config(config)
+    load_check(path, seed)
     try:
         out = run_target(MINE_TARGET, {"config": str(path.resolve()), "seed": int(seed)},
                          timeout_s=SIMULATION_TIMEOUT_S)

@@ -182,6 +182,47 @@ def sumo_command(config: Path | str, seed: int, error_log: Path | str) -> list[s
                   "--no-step-log", "true", "--duration-log.disable", "true"]
 
 
+def load_check(config: Path | str, seed: int = 0) -> None:
+    """Let the ``sumo`` binary load the configuration (net, additional files, the first
+    routes) with the options of a run and stop at once: a scenario SUMO cannot load is bad
+    input, reported with SUMO's own error lines, without a libsumo child (libsumo takes
+    its process down on some broken inputs).
+
+    Raises
+    ------
+    InputError
+        Field ``sumo_config``: ``SUMO cannot load '<file>': <SUMO's Error lines>``, or the
+        signal SUMO crashed with while loading.
+    """
+    import signal
+    import subprocess
+
+    path = check_config(config)
+    root = ET.parse(path).getroot()
+    begin = _option(root, "begin") or "0"
+    with tempfile.TemporaryDirectory(prefix="wmds-sumocheck-") as tmp:
+        log = Path(tmp) / "errors.log"
+        cmd = sumo_command(path.resolve(), seed, log)
+        cmd[0] = str(Path(_sumo_home()) / "bin" / "sumo")
+        env = dict(os.environ, SUMO_HOME=_sumo_home())
+        try:
+            proc = subprocess.run([*cmd, "--end", begin], cwd=path.resolve().parent, env=env,
+                                  capture_output=True, text=True, check=False, timeout=300)
+        except subprocess.TimeoutExpired:
+            raise InputError("sumo_config", f"SUMO did not load '{path}' within 300 s"
+                             ) from None
+        if proc.returncode == 0:
+            return
+        if proc.returncode < 0:
+            sig = signal.Signals(-proc.returncode).name
+            raise InputError("sumo_config", f"SUMO cannot load '{path}': it crashed "
+                             f"({sig}) while reading the inputs; check that the net file "
+                             "is a netconvert/netgenerate output (every edge's from/to "
+                             "junction defined)")
+        raise InputError("sumo_config", f"SUMO cannot load '{path}': "
+                         f"{sumo_errors(log, (proc.stderr or proc.stdout).strip())}")
+
+
 class ChildInputError(RuntimeError):
     """Bad input found inside the child; crosses the process boundary as its message."""
 
@@ -218,8 +259,9 @@ def sumo_errors(log: Path, fallback: str) -> str:
     """SUMO's ``Error:`` lines from its error log (else ``fallback``), joined by `` | ``."""
     lines: list[str] = []
     if log.exists():
-        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines()
-                 if ln.startswith("Error")]
+        text = log.read_text(errors="replace").replace("Quitting (on error).", "")
+        lines = [" ".join(ln.split()) for ln in text.split("\nError")]
+        lines = [ln if ln.startswith("Error") else "Error" + ln for ln in lines if ln]
     return " | ".join(lines) if lines else fallback
 
 
@@ -344,6 +386,7 @@ def simulate_config(run: ConfigRun, seed: int = 0) -> dict[str, np.ndarray]:
         SUMO failed while running (its message follows).
     """
     run = checked_run(run)
+    load_check(run.config, seed)
     kwargs: Mapping[str, Any] = {"config": str(Path(run.config).resolve()), "ego": run.ego,
                                  "seed": int(seed), "begin_s": run.begin_s, "end_s": run.end_s}
     try:

@@ -1,0 +1,277 @@
+"""Users' SUMO scenarios on networks nobody hand-wrote: generated in the test with SUMO's own
+tools (netgenerate grid and random networks with traffic lights, randomTrips/duarouter).
+
+The mining is checked against the routes read independently with sumolib: for every vehicle,
+the directions of the connections between consecutive route edges (sumolib's reading of the
+net file) give the turns it must make; libsumo's links of the lanes it actually drove (the
+mining) must give the same multiset, and the same signalised flags.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmds_service.cli.registry import main as wmds_main
+from wmds_service.errors import InputError
+from wmds_service.reference import SIGNAL_UNITS
+from wmds_service.scenarios import maneuvers as mining
+from wmds_service.scenarios.path_reference import reference_quality
+from wmds_service.scenarios.sumo_generate import GeneratedScenario, generate_scenario
+from wmds_service.scenarios.sumocfg_source import (
+    SUMOCFG_SOURCE,
+    ConfigRun,
+    make_spec,
+    override_note,
+    parse_spec,
+)
+
+DT_S = 0.001
+TURN_DIRS = {"r": "right-turn", "l": "left-turn", "t": "u-turn"}
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory: pytest.TempPathFactory) -> GeneratedScenario:
+    return generate_scenario(tmp_path_factory.mktemp("grid"), network="grid", size=4,
+                             seed=7, end_s=150.0, period_s=2.0, tls="all")
+
+
+@pytest.fixture(scope="module")
+def random_net(tmp_path_factory: pytest.TempPathFactory) -> GeneratedScenario:
+    return generate_scenario(tmp_path_factory.mktemp("rand"), network="random", size=40,
+                             seed=3, end_s=150.0, period_s=2.5, tls="guess")
+
+
+@pytest.fixture(scope="module")
+def grid_mined(grid: GeneratedScenario) -> list[mining.Maneuver]:
+    return mining.mine(grid.config, seed=0)
+
+
+def route_turns(scn: GeneratedScenario) -> dict[str, Counter[tuple[str, bool]]]:
+    """Per vehicle: (kind, signalised) of every turn of its route, read with sumolib."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(scn.net))
+    out: dict[str, Counter[tuple[str, bool]]] = {}
+    for veh in sumolib.xml.parse(str(scn.routes), "vehicle"):
+        edges = veh.route[0].edges.split()
+        turns: Counter[tuple[str, bool]] = Counter()
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            conns = net.getEdge(a).getConnections(net.getEdge(b))
+            dirs = {c.getDirection() for c in conns}
+            assert len(dirs) == 1, (veh.id, a, b, dirs)  # one direction per edge pair
+            kind = TURN_DIRS.get(dirs.pop())
+            if kind is not None:
+                signalised = {c.getTLSID() != "" for c in conns}
+                assert len(signalised) == 1
+                turns[(kind, signalised.pop())] += 1
+        out[veh.id] = turns
+    return out
+
+
+def mined_turns(rows: list[mining.Maneuver]) -> dict[str, Counter[tuple[str, bool]]]:
+    out: dict[str, Counter[tuple[str, bool]]] = {}
+    for m in rows:
+        if m.kind in TURN_DIRS.values():
+            out.setdefault(m.vehicle, Counter())[(m.kind, m.signalised)] += 1
+    return out
+
+
+def _compare(scn: GeneratedScenario, rows: list[mining.Maneuver]) -> Counter[str]:
+    expected = route_turns(scn)
+    found = mined_turns(rows)
+    for vid, turns in expected.items():
+        assert found.get(vid, Counter()) == turns, vid
+    assert set(found) <= set(expected)
+    total: Counter[str] = Counter()
+    for turns in expected.values():
+        for (kind, _sig), n in turns.items():
+            total[kind] += n
+    return total
+
+
+def test_mining_finds_every_turn_of_the_grid_routes(grid: GeneratedScenario,
+                                                   grid_mined: list[mining.Maneuver]) -> None:
+    total = _compare(grid, grid_mined)
+    # the demand really has all three kinds, and every junction is signalised
+    assert total["left-turn"] > 10 and total["right-turn"] > 10 and total["u-turn"] > 0
+    assert all(m.signalised for m in grid_mined if m.kind == "left-turn")
+    # rows: sorted, indexed, windows inside the vehicle's drive
+    assert [m.index for m in grid_mined] == list(range(len(grid_mined)))
+    keys = [(m.begin_s, m.vehicle, m.kind) for m in grid_mined]
+    assert keys == sorted(keys)
+    for m in grid_mined:
+        assert m.depart_s <= m.begin_s <= m.end_s
+        assert math.isnan(m.arrival_s) or m.end_s <= m.arrival_s
+    # with a light at every junction, someone waits at red
+    assert any(m.kind == "stop" and m.signalised for m in grid_mined)
+
+
+def test_mining_finds_every_turn_of_the_random_network_routes(
+        random_net: GeneratedScenario) -> None:
+    rows = mining.mine(random_net.config, seed=0)
+    total = _compare(random_net, rows)
+    assert total["left-turn"] > 5 and total["right-turn"] > 5
+    sig = {m.signalised for m in rows if m.kind in ("left-turn", "right-turn")}
+    assert sig == {True, False}  # tls.guess: some junctions have lights, some not
+
+
+def _pick(rows: list[mining.Maneuver], kind: str) -> mining.Maneuver:
+    # the first of the kind whose vehicle drives on for the run-out after it
+    for m in rows:
+        if m.kind == kind and m.begin_s - m.depart_s > 6.0 and (
+                math.isnan(m.arrival_s) or m.arrival_s - m.end_s > 4.0):
+            return m
+    raise AssertionError(f"no {kind} in the generated demand")
+
+
+@pytest.mark.parametrize(("kind", "turn_rad"), [("left-turn", math.pi / 2),
+                                                ("right-turn", -math.pi / 2),
+                                                ("u-turn", math.pi)])
+def test_turn_egos_give_smooth_references_turning_the_right_way(
+        grid: GeneratedScenario, grid_mined: list[mining.Maneuver], kind: str,
+        turn_rad: float) -> None:
+    m = _pick(grid_mined, kind)
+    run = mining.maneuver_run(grid.config, m.index, seed=0)
+    assert run.ego == m.vehicle
+    assert run.begin_s == pytest.approx(m.begin_s - mining.LEAD_IN_S)
+    assert run.end_s == pytest.approx(m.end_s + mining.LEAD_OUT_S)
+    ref = SUMOCFG_SOURCE.reference(make_spec(run)[len("sumocfg:"):], DT_S, seed=0)
+    q = reference_quality(ref)
+    assert q["jerk_p99_abs"] <= 10.0
+    assert q["yaw_acc_max_abs"] <= 3.0
+    assert ref.duration_s == pytest.approx(run.end_s - run.begin_s, abs=DT_S)
+    for name in SIGNAL_UNITS:
+        assert np.all(np.isfinite(getattr(ref, name))), name
+    # the heading turns by the connection's angle (grid: right angles; U-turn: half a turn;
+    # a U-turn in SUMO's right-hand traffic turns left)
+    assert float(ref.yaw_rad[-1] - ref.yaw_rad[0]) == pytest.approx(turn_rad, abs=0.15)
+
+
+def test_left_turn_run_gives_finite_metrics(grid: GeneratedScenario,
+                                            grid_mined: list[mining.Maneuver]) -> None:
+    from wmds_service.runner import prepare_sumo_config_job, run_job
+
+    m = _pick(grid_mined, "left-turn")
+    job, ref = prepare_sumo_config_job(mining.maneuver_run(grid.config, m.index), "dynCLC")
+    assert job.scenario.source == "sumocfg" and job.scenario.cueing_on_by_default
+    _result, metrics = run_job(job, reference=ref)
+    flat: list[float] = []
+
+    def walk(node: object) -> None:
+        if isinstance(node, dict):
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list | tuple):
+            for v in node:
+                walk(v)
+        elif isinstance(node, float) and not isinstance(node, bool):
+            flat.append(node)
+
+    walk(metrics["errors"])
+    walk(metrics["workspace"])
+    assert flat and all(math.isfinite(v) for v in flat)
+
+
+def test_same_seed_same_reference_bit_for_bit(grid: GeneratedScenario,
+                                             grid_mined: list[mining.Maneuver]) -> None:
+    m = _pick(grid_mined, "right-turn")
+    key = make_spec(ConfigRun(str(grid.config), m.vehicle, m.begin_s - 2.0, m.end_s + 2.0))
+    a = SUMOCFG_SOURCE.reference(key[len("sumocfg:"):], DT_S, seed=0)
+    b = SUMOCFG_SOURCE.reference(key[len("sumocfg:"):], DT_S, seed=0)
+    for name in SIGNAL_UNITS:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert mining.mine(grid.config, seed=0) == mining.mine(grid.config, seed=0)
+
+
+def test_spec_round_trip_and_override_note(grid: GeneratedScenario) -> None:
+    run = ConfigRun(str(grid.config), "veh 1&2", 1.5, 20.0)
+    assert parse_spec(make_spec(run)) == run
+    note = override_note(grid.config, 5)
+    assert "--step-length 0.05 (config: unset)" in note and "--seed 5" in note
+
+
+# --- bad input: exit 2 naming the file or field and what is valid ------------------------
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
+    code = wmds_main(list(argv))
+    return code, capsys.readouterr().err
+
+
+def test_missing_sumocfg_is_exit_2_naming_the_file(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    missing = tmp_path / "nope.sumocfg"
+    code, err = _cli(capsys, "run", "--sumo-config", str(missing), "--ego", "1",
+                     "--out", str(tmp_path / "o"))
+    assert code == 2 and "sumo_config" in err and str(missing) in err and "does not exist" in err
+    code, err = _cli(capsys, "sumo-maneuvers", str(missing))
+    assert code == 2 and str(missing) in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_net_sumo_cannot_load_passes_sumos_message_on(grid: GeneratedScenario, tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    (tmp_path / "broken.net.xml").write_text("this is no net\n")
+    cfg = tmp_path / "broken.sumocfg"
+    cfg.write_text('<configuration><input><net-file value="broken.net.xml"/>'
+                   "</input></configuration>")
+    code, err = _cli(capsys, "sumo-maneuvers", str(cfg))
+    assert code == 2 and "sumo_config" in err and "SUMO cannot load" in err
+    # SUMO's own words, with the file and line
+    assert (f"Error: invalid document structure In file '{tmp_path / 'broken.net.xml'}' "
+            "At line/column 2/1") in err
+    code, err = _cli(capsys, "run", "--sumo-config", str(cfg), "--ego", "1", "--out",
+                     str(tmp_path / "o"))
+    assert code == 2 and "Error: invalid document structure" in err
+    # a net file that is missing; a net whose edges name undefined junctions (SUMO crashes)
+    cfg.write_text('<configuration><input><net-file value="gone.net.xml"/>'
+                   "</input></configuration>")
+    code, err = _cli(capsys, "sumo-maneuvers", str(cfg))
+    assert code == 2 and f"Error: File '{tmp_path / 'gone.net.xml'}' is not accessible" in err
+    (tmp_path / "broken.net.xml").write_text("<net><edge id='a' from='x' to='y'>"
+                                             "<lane id='a_0' index='0' length='10' "
+                                             "shape='0,0 10,0'/></edge></net>")
+    cfg.write_text('<configuration><input><net-file value="broken.net.xml"/>'
+                   "</input></configuration>")
+    code, err = _cli(capsys, "sumo-maneuvers", str(cfg))
+    assert code == 2 and "SUMO cannot load" in err and "crashed" in err
+    # a file that is not a SUMO configuration at all
+    bad = tmp_path / "x.sumocfg"
+    bad.write_text("<routes/>")
+    with pytest.raises(InputError, match="not a SUMO configuration"):
+        mining.mine(bad)
+
+
+def test_ego_that_never_departs_lists_some_that_do(grid: GeneratedScenario, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    code, err = _cli(capsys, "run", "--sumo-config", str(grid.config), "--ego", "ghost",
+                     "--out", str(tmp_path / "o"))
+    assert code == 2 and "ego: vehicle 'ghost' never departs" in err
+    assert "vehicles that do: 0, 1, 2" in err
+
+
+def test_window_outside_the_drive_names_field_and_valid_range(
+        grid: GeneratedScenario, grid_mined: list[mining.Maneuver], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    m = next(r for r in grid_mined if not math.isnan(r.arrival_s) and r.depart_s > 1.0)
+    drive = f"drives from {m.depart_s:g} s to {m.arrival_s:g} s"
+    base = ("run", "--sumo-config", str(grid.config), "--ego", m.vehicle, "--out",
+            str(tmp_path / "o"))
+    code, err = _cli(capsys, *base, "--begin", f"{m.depart_s - 1.0:g}")
+    assert code == 2 and "begin_s" in err and "before the departure" in err and drive in err
+    code, err = _cli(capsys, *base, "--end", f"{m.arrival_s + 5.0:g}")
+    assert code == 2 and "end_s" in err and "after the arrival" in err and drive in err
+    code, err = _cli(capsys, *base, "--begin", "30", "--end", "20")
+    assert code == 2 and "end_s: must be after begin_s" in err
+    code, err = _cli(capsys, "run", "--sumo-config", str(grid.config), "--maneuver", "99999",
+                     "--out", str(tmp_path / "o"))
+    assert code == 2 and "maneuver" in err and f"valid: 0..{len(grid_mined) - 1}" in err
+    code, err = _cli(capsys, "sumo-maneuvers", str(grid.config), "--kind", "left,stop")
+    assert code == 2 and "unknown maneuver kind 'left'" in err and "right-turn" in err
+    assert not (tmp_path / "o").exists()
