@@ -443,3 +443,16 @@ def write_trajectory_mcap(path: Path | str, samples: Iterable[Mapping[str, float
             w.add_message(channel_id=ch, log_time=max(stamp, 0), publish_time=max(stamp, 0),
                           sequence=seq, data=json.dumps(dict(s)).encode())
         w.finish()
+
+
+def describe_trajectory_file(path: Path | str) -> dict[str, object]:
+    """What an uploaded trajectory holds: ``form`` (``pose`` or ``acceleration``, as
+    :func:`load_trajectory_file` reads it), ``duration_s`` and ``samples``. The file is fully
+    checked (it is loaded); problems raise :class:`InputError` as there."""
+    p = Path(path)
+    ref = load_trajectory_file(p)
+    table = _read_csv(p) if p.suffix.lower() == ".csv" else _read_mcap(p)
+    t = table.columns[TIME_COLUMN]
+    return {"form": "pose" if "x_m" in table.columns else "acceleration",
+            "duration_s": float(t[-1] - t[0]), "samples": int(t.size),
+            "reference_duration_s": float(ref.duration_s)}
