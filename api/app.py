@@ -13,7 +13,7 @@ from fastapi.responses import HTMLResponse, JSONResponse
 from api.deps import require_api_key
 from api.errors import install_error_handlers
 from api.middleware import BodySizeLimit
-from api.routes import catalog, health, jobs, stream
+from api.routes import catalog, health, jobs, stream, uploads
 from api.routes.health import VERSION
 from api.routes.responses import UNAUTHORIZED
 from api.settings import Settings
@@ -33,6 +33,8 @@ def service_config(settings: Settings) -> ServiceConfig:
         max_queued=settings.max_queued,
         stream_queue_size=settings.stream_queue_size,
         sample_every=settings.sample_every,
+        max_upload_bytes=settings.max_upload_bytes,
+        max_unzipped_bytes=settings.max_unzipped_bytes,
     )
 
 
@@ -90,12 +92,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.choices = catalog.catalog_choices()
     install_error_handlers(app)
-    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    # uploads have their own limit (plus room for the multipart framing); the store checks
+    # the file's own size exactly
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes,
+                       path_limits={"/v1/uploads": settings.max_upload_bytes + 64 * 1024})
 
     guarded = [Depends(require_api_key)] if settings.auth_enabled else []
     guarded_responses = UNAUTHORIZED if settings.auth_enabled else {}
     app.include_router(health.router)
-    for router in (catalog.router, jobs.router):
+    for router in (catalog.router, jobs.router, uploads.router):
         app.include_router(router, dependencies=guarded, responses=guarded_responses)
     app.include_router(stream.router)
 

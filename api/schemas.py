@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from datetime import datetime
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, JsonValue, StringConstraints, model_validator
 
 from wmds_service.jobs import ArtifactInfo, Job, JobSpec, JobStatus
 from wmds_service.scenarios.base import ScenarioInfo
@@ -27,10 +27,41 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
-class JobRequest(_Strict):
-    """``POST /v1/jobs`` body."""
+UploadId = Annotated[str, StringConstraints(pattern=r"^[0-9a-f]{64}$")]
+SimTime = Annotated[float, Field(ge=0.0, le=86400.0)]
 
-    scenario: str = Field(min_length=1, max_length=100, description="Scenario name.")
+
+class TrajectoryRef(_Strict):
+    """An uploaded trajectory (``POST /v1/uploads`` of a CSV or MCAP file)."""
+
+    upload: UploadId
+
+
+class SumoRef(_Strict):
+    """One vehicle of an uploaded SUMO scenario zip as the ego."""
+
+    upload: UploadId
+    config: str = Field(min_length=1, max_length=255, description="A .sumocfg of the zip.")
+    ego: str = Field(min_length=1, max_length=200, description="The ego's vehicle id.")
+    begin_s: SimTime | None = Field(default=None, description="Window start (sim. time, s).")
+    end_s: SimTime | None = Field(default=None, description="Window end (sim. time, s).")
+
+
+class TireRef(_Strict):
+    """An uploaded ``.tir`` file; sets the job's ``tire.file`` parameter (issue #17)."""
+
+    upload: UploadId
+
+
+class JobRequest(_Strict):
+    """``POST /v1/jobs`` body: exactly one of ``scenario`` (a library name), ``trajectory``
+    or ``sumo`` (an upload)."""
+
+    scenario: str | None = Field(default=None, min_length=1, max_length=100,
+                                 description="Scenario name.")
+    trajectory: TrajectoryRef | None = None
+    sumo: SumoRef | None = None
+    tire: TireRef | None = None
     setup: str = Field(min_length=1, max_length=32, description="Control setup.")
     duration_s: float | None = Field(
         default=None,
@@ -45,13 +76,34 @@ class JobRequest(_Strict):
         json_schema_extra={"additionalProperties": False},
     )
 
+    @model_validator(mode="after")
+    def _one_source(self) -> JobRequest:
+        given = [k for k in ("scenario", "trajectory", "sumo") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give exactly one of scenario, trajectory, sumo (got "
+                             f"{', '.join(given) or 'none'})")
+        return self
+
     def to_spec(self) -> JobSpec:
         """The domain value."""
+        upload: dict[str, object] | None = None
+        scenario = self.scenario or ""
+        if self.trajectory is not None:
+            upload = {"kind": "trajectory", "id": self.trajectory.upload}
+            scenario = f"upload:trajectory:{self.trajectory.upload}"
+        elif self.sumo is not None:
+            upload = {"kind": "sumo", "id": self.sumo.upload, "config": self.sumo.config,
+                      "ego": self.sumo.ego, "begin_s": self.sumo.begin_s,
+                      "end_s": self.sumo.end_s}
+            scenario = f"upload:sumo:{self.sumo.upload}"
+        if self.tire is not None:
+            upload = {**(upload or {}), "tire": self.tire.upload}
         return JobSpec(
-            scenario=self.scenario,
+            scenario=scenario,
             setup=self.setup,
             duration_s=self.duration_s,
             params=dict(self.params),
+            upload=upload,
         )
 
 
@@ -61,7 +113,8 @@ class JobSpecOut(BaseModel):
     scenario: str
     setup: str
     duration_s: float | None
-    params: dict[str, float]
+    params: dict[str, float | str]
+    upload: dict[str, JsonValue] | None = None
 
 
 class JobOut(BaseModel):
@@ -91,6 +144,7 @@ class JobOut(BaseModel):
                 setup=job.spec.setup,
                 duration_s=job.spec.duration_s,
                 params=dict(job.spec.params),
+                upload=None if job.spec.upload is None else dict(job.spec.upload),  # type: ignore[arg-type]
             ),
             error=job.error,
             metrics=None if job.summary is None else dict(job.summary),

@@ -36,6 +36,12 @@ class Settings(BaseSettings):
     job_timeout_s: float = Field(default=1800.0, gt=0.0, description="Wall time limit per job.")
     max_queued: int = Field(default=1000, ge=1, description="Queued jobs before 429.")
     max_body_bytes: int = Field(default=64 * 1024, ge=1024, description="Request body limit.")
+    max_upload_bytes: int = Field(
+        default=64 * 1024 * 1024, ge=1024, description="Size limit of one POST /v1/uploads file."
+    )
+    max_unzipped_bytes: int = Field(
+        default=512 * 1024 * 1024, ge=1024, description="Most bytes a scenario zip unpacks to."
+    )
     stream_queue_size: int = Field(
         default=1024, ge=1, description="Frames buffered per stream subscriber."
     )

@@ -46,9 +46,16 @@ from wmds_service.outputs import write_mcap, write_metrics, write_plots
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import ScenarioInfo, file_spec, get_scenario, resolve
 from wmds_service.scenarios import list_scenarios as _list_scenarios
-from wmds_service.scenarios.sumocfg_source import SUMOCFG_SOURCE, ConfigRun, make_spec
+from wmds_service.scenarios.sumocfg_source import (
+    SUMOCFG_SOURCE,
+    ConfigRun,
+    checked_run,
+    make_spec,
+    parse_spec,
+)
 from wmds_service.scenarios.trajectory_file import FILE_SOURCE
 from wmds_service.simulation import SimulationResult, simulate
+from wmds_service.uploads import UploadNotFound, UploadStore
 
 FrameCallback = Callable[[dict[str, float]], None]
 MAX_DURATION_S = 3600.0
@@ -283,5 +290,84 @@ def run_to_directory(
     """Validate, run, and write metrics.json, run.mcap and plots into ``out_dir``."""
     job = prepare_job(scenario, setup, duration_s, params)
     result, metrics = run_job(job, on_sample=on_sample, sample_every=sample_every, seed=seed)
+    write_artifacts(result, metrics, Path(out_dir))
+    return metrics
+
+
+def upload_source_spec(upload: Mapping[str, Any], store: UploadStore) -> str:
+    """The source spec of an upload job (``file:<stored file>`` or ``sumocfg:<stored
+    config>?ego=...``), checked against the store: bad ids, kinds and config names raise
+    :class:`InputError` (fields ``trajectory.upload``, ``sumo.upload``, ``sumo.config``,
+    ``sumo.ego``, ``sumo.begin_s``, ``sumo.end_s``). The paths come from the store, never from
+    the request."""
+    kind = upload.get("kind")
+    upload_id = str(upload.get("id"))
+    try:
+        if kind == "trajectory":
+            return file_spec(store.trajectory(upload_id))
+        if kind in ("sumo", "maneuvers"):
+            config = store.sumo_config(upload_id, str(upload.get("config")))
+            if kind == "maneuvers":
+                return make_spec(ConfigRun(str(config), "-"))
+            ego = upload.get("ego")
+            if not isinstance(ego, str) or not ego:
+                raise InputError("sumo.ego", "a vehicle id of the scenario is needed")
+            begin, end = upload.get("begin_s"), upload.get("end_s")
+            try:
+                run = checked_run(ConfigRun(str(config), ego, begin, end))  # type: ignore[arg-type]
+            except InputError as exc:
+                raise InputError(f"sumo.{exc.field}", exc.message, exc.choices) from None
+            return make_spec(run)
+    except UploadNotFound as exc:
+        field = "trajectory.upload" if kind == "trajectory" else "sumo.upload"
+        raise InputError(field, str(exc)) from None
+    raise InputError("upload", f"unknown upload job kind {kind!r}",
+                     ("trajectory", "sumo", "maneuvers"))
+
+
+def validate_upload_job(upload: Mapping[str, Any], store: UploadStore, setup: str,
+                        duration_s: float | None, params: Mapping[str, Any]) -> None:
+    """Raise :class:`InputError` if an upload job is invalid (without running SUMO)."""
+    upload_source_spec(upload, store)
+    if upload.get("kind") != "maneuvers":
+        _resolve_parameters(True, setup, duration_s, dict(params))
+
+
+def mine_to_directory(config: Path | str, out_dir: Path | str, *, seed: int = 0
+                      ) -> dict[str, Any]:
+    """The maneuver mining of a SUMO configuration as a job: ``maneuvers.json`` (the rows of
+    ``wmds sumo-maneuvers --json``) and ``metrics.json`` (counts by kind)."""
+    import json
+
+    from wmds_service.scenarios.maneuvers import KINDS, mine
+
+    rows = mine(config, seed=seed)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "maneuvers.json").write_text(json.dumps([m.row() for m in rows], indent=1))
+    metrics: dict[str, Any] = {
+        "scenario": f"sumocfg:{Path(config).name}", "maneuvers": len(rows),
+        "by_kind": {k: sum(m.kind == k for m in rows) for k in KINDS},
+        "signalised_left_turns": sum(m.kind == "left-turn" and m.signalised for m in rows),
+    }
+    write_metrics(metrics, out)
+    return metrics
+
+
+def run_upload_to_directory(
+    upload: Mapping[str, Any], store: UploadStore, setup: str, out_dir: Path | str, *,
+    duration_s: float | None = None, params: Mapping[str, Any] | None = None,
+    on_sample: FrameCallback | None = None, sample_every: int = 20, seed: int = 0,
+) -> dict[str, Any]:
+    """:func:`run_to_directory` for an upload job (``JobSpec.upload``)."""
+    spec = upload_source_spec(upload, store)
+    if upload.get("kind") == "maneuvers":
+        return mine_to_directory(parse_spec(spec).config, out_dir, seed=seed)
+    if spec.startswith("file:"):
+        job, ref = prepare_trajectory_job(Path(spec[len("file:"):]), setup, duration_s, params)
+    else:
+        job, ref = prepare_sumo_config_job(parse_spec(spec), setup, duration_s, params, seed)
+    result, metrics = run_job(job, reference=ref, on_sample=on_sample,
+                              sample_every=sample_every, seed=seed)
     write_artifacts(result, metrics, Path(out_dir))
     return metrics

@@ -55,6 +55,8 @@ MAX_UNZIPPED_BYTES = 512 * 1024 * 1024
 #: Extensions of the SUMO inputs a scenario zip may hold (all XML).
 SUMO_SUFFIXES = (".sumocfg", ".netccfg", ".xml")
 KINDS = {".csv": "trajectory", ".mcap": "trajectory", ".zip": "sumo", ".tir": "tire"}
+_SCHEMA_ATTRS = ("}noNamespaceSchemaLocation", "}schemaLocation")
+_SUMO_XSD = ("http://sumo.dlr.de/xsd/", "https://sumo.dlr.de/xsd/")
 _ID = re.compile(r"^[0-9a-f]{64}$")
 _CHUNK = 1 << 20
 _FIELD = "file"
@@ -144,6 +146,8 @@ def _check_xml(member: str, path: Path) -> None:
     try:
         for _event, el in ET.iterparse(path, events=("start",)):
             for attr, value in el.attrib.items():
+                if attr.endswith(_SCHEMA_ATTRS) and value.startswith(_SUMO_XSD):
+                    continue  # SUMO maps its own schema URL to the installed copy
                 if _outside(value):
                     raise _bad(f"zip member '{member}': <{el.tag} {attr}=\"{value}\"> refers "
                                "outside the upload (only relative paths inside it are "
@@ -256,7 +260,7 @@ class UploadStore:
     def __init__(self, root: Path, max_bytes: int = MAX_UPLOAD_BYTES, *,
                  max_members: int = MAX_ZIP_MEMBERS,
                  max_unzipped_bytes: int = MAX_UNZIPPED_BYTES) -> None:
-        self.root = Path(root)
+        self.root = Path(root).resolve()
         self.max_bytes = int(max_bytes)
         self.max_members = int(max_members)
         self.max_unzipped_bytes = int(max_unzipped_bytes)

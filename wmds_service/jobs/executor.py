@@ -204,7 +204,8 @@ class JobExecutor:
         job_dir = self.job_dir(job.id)
         try:
             job_dir.mkdir(parents=True, exist_ok=True)
-            config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every}
+            config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every,
+                      "uploads_dir": str(self.jobs_dir.parent / "uploads")}
             (job_dir / "job.json").write_text(json.dumps(config, indent=2))
             with (job_dir / "worker.log").open("ab") as log_file:
                 # the child imports wmds_service from this tree (installed or not), with

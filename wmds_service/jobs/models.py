@@ -42,6 +42,10 @@ TRANSITIONS: frozenset[tuple[JobStatus, JobStatus]] = frozenset(
 )
 
 
+def _param(value: object) -> float | str:
+    return value if isinstance(value, str) else float(value)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class JobSpec:
     """What to run: the arguments of :func:`wmds_service.runner.run_to_directory`.
@@ -54,23 +58,35 @@ class JobSpec:
         Control setup (``kinOLC``, ``dynOLC``, ``kinCLC``, ``dynCLC``).
     duration_s : float or None
         Simulated duration in s; None runs the scenario's own duration.
-    params : mapping of str to float
-        Dotted parameter keys to values (``tire.cornering_stiffness_scale``).
+    params : mapping of str to float or str
+        Dotted parameter keys to values (``tire.cornering_stiffness_scale``); a string value
+        is a server-side file set from an upload (``tire.file``).
+    upload : mapping, optional
+        What to run instead of a library scenario (:mod:`wmds_service.uploads`):
+        ``{"kind": "trajectory", "id": ID}``, ``{"kind": "sumo", "id": ID, "config":
+        "run.sumocfg", "ego": "veh12", "begin_s": s | None, "end_s": s | None}`` or
+        ``{"kind": "maneuvers", "id": ID, "config": "run.sumocfg"}`` (the mining as a job).
+        ``scenario`` then only names the job (``upload:<kind>:<id>``).
     """
 
     scenario: str
     setup: str
     duration_s: float | None = None
-    params: Mapping[str, float] = field(default_factory=dict)
+    params: Mapping[str, float | str] = field(default_factory=dict)
+    upload: Mapping[str, object] | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """The spec as plain JSON-able values, parameter keys sorted."""
-        return {
+        """The spec as plain JSON-able values, parameter keys sorted (``upload`` only when
+        set, so that the fingerprints of library jobs are unchanged)."""
+        out: dict[str, object] = {
             "scenario": self.scenario,
             "setup": self.setup,
             "duration_s": None if self.duration_s is None else float(self.duration_s),
-            "params": {key: float(self.params[key]) for key in sorted(self.params)},
+            "params": {key: _param(self.params[key]) for key in sorted(self.params)},
         }
+        if self.upload is not None:
+            out["upload"] = {key: self.upload[key] for key in sorted(self.upload)}
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object]) -> JobSpec:
@@ -82,7 +98,8 @@ class JobSpec:
             scenario=str(data["scenario"]),
             setup=str(data["setup"]),
             duration_s=None if duration is None else float(duration),  # type: ignore[arg-type]
-            params={str(k): float(v) for k, v in params.items()},
+            params={str(k): _param(v) for k, v in params.items()},  # type: ignore[arg-type]
+            upload=dict(upload) if isinstance(upload := data.get("upload"), Mapping) else None,
         )
 
     def fingerprint(self) -> str:

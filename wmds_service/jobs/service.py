@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import fcntl
 import json
 import math
@@ -13,12 +14,19 @@ from pathlib import Path
 from typing import IO, Any, Protocol
 
 from wmds_service import runner
+from wmds_service.errors import InputError
 from wmds_service.jobs.errors import DataDirLocked, JobNotFound, JobStateConflict
 from wmds_service.jobs.executor import JobExecutor
 from wmds_service.jobs.models import ArtifactInfo, Job, JobSpec, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import Message, StreamHub, Subscriber, replay
 from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE
+from wmds_service.uploads import (
+    MAX_UNZIPPED_BYTES,
+    MAX_UPLOAD_BYTES,
+    UploadNotFound,
+    UploadStore,
+)
 
 
 class MessageStream(Protocol):
@@ -75,6 +83,10 @@ class ServiceConfig:
         Frames buffered per stream subscriber before the oldest are dropped.
     sample_every : int
         Simulation steps between streamed frames.
+    max_upload_bytes : int
+        Size limit of one upload (``data_dir/uploads``, :mod:`wmds_service.uploads`).
+    max_unzipped_bytes : int
+        Most bytes a scenario zip may unpack to.
     """
 
     data_dir: Path
@@ -83,6 +95,8 @@ class ServiceConfig:
     max_queued: int = 1000
     stream_queue_size: int = 1024
     sample_every: int = 20
+    max_upload_bytes: int = MAX_UPLOAD_BYTES
+    max_unzipped_bytes: int = MAX_UNZIPPED_BYTES
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -124,6 +138,8 @@ class JobService:
         self.store: JobStore | None = None
         self.hub = StreamHub(config.stream_queue_size)
         self.executor: JobExecutor | None = None
+        self.uploads = UploadStore(config.data_dir / "uploads", config.max_upload_bytes,
+                                   max_unzipped_bytes=config.max_unzipped_bytes)
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -205,15 +221,37 @@ class JobService:
         QueueFull
             Too many jobs wait.
         """
-        await asyncio.to_thread(
-            runner.validate_job, spec.scenario, spec.setup, spec.duration_s, dict(spec.params)
-        )
+        spec = self._resolve_tire(spec)
+        if spec.upload is not None:
+            await asyncio.to_thread(
+                runner.validate_upload_job, dict(spec.upload or {}), self.uploads,
+                spec.setup, spec.duration_s, dict(spec.params),
+            )
+        else:
+            await asyncio.to_thread(
+                runner.validate_job, spec.scenario, spec.setup, spec.duration_s,
+                dict(spec.params),
+            )
         job, created = self._store().create(
             spec, idempotency_key=idempotency_key, max_queued=self.config.max_queued
         )
         if created:
             self._executor().notify()
         return job, created
+
+    def _resolve_tire(self, spec: JobSpec) -> JobSpec:
+        """An upload job's ``upload.tire`` (a ``.tir`` upload id) becomes its ``tire.file``
+        parameter: the stored file's path (issue #17 reads it)."""
+        upload = dict(spec.upload or {})
+        tire = upload.pop("tire", None)
+        if tire is None:
+            return spec
+        try:
+            path = self.uploads.tire(str(tire))
+        except UploadNotFound as exc:
+            raise InputError("tire.upload", str(exc)) from None
+        return dataclasses.replace(spec, params={**spec.params, "tire.file": str(path)},
+                                   upload=upload or None)
 
     def get(self, job_id: str) -> Job:
         """The job, or :class:`JobNotFound`."""

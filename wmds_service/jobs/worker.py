@@ -209,16 +209,32 @@ def run_job(
             send({"type": "frame", "frame": plain})
 
         try:
-            metrics = run(
-                spec.scenario,
-                spec.setup,
-                work_dir,
-                duration_s=spec.duration_s,
-                params=dict(spec.params) or None,
-                on_sample=on_sample,
-                sample_every=int(config.get("sample_every", 20)),
-                seed=int(config.get("seed", 0)),
-            )
+            if spec.upload is not None:
+                from wmds_service.runner import run_upload_to_directory
+                from wmds_service.uploads import UploadStore
+
+                metrics = run_upload_to_directory(
+                    spec.upload,
+                    UploadStore(Path(config["uploads_dir"])),
+                    spec.setup,
+                    work_dir,
+                    duration_s=spec.duration_s,
+                    params=dict(spec.params) or None,
+                    on_sample=on_sample,
+                    sample_every=int(config.get("sample_every", 20)),
+                    seed=int(config.get("seed", 0)),
+                )
+            else:
+                metrics = run(
+                    spec.scenario,
+                    spec.setup,
+                    work_dir,
+                    duration_s=spec.duration_s,
+                    params=dict(spec.params) or None,
+                    on_sample=on_sample,
+                    sample_every=int(config.get("sample_every", 20)),
+                    seed=int(config.get("seed", 0)),
+                )
             summary = summarize(metrics)
         except Exception as error:  # every failure is the job's, reported to the server
             traceback.print_exc()

@@ -101,8 +101,7 @@ def generate_scenario(folder: Path | str, *, network: str = "grid", size: int = 
         "<configuration>\n"
         f'  <input><net-file value="{net.name}"/><route-files value="{routes.name}"/></input>\n'
         '  <time><begin value="0"/></time>\n'
-        "  <processing>"
-        + ('<time-to-teleport value="-1"/>' if not teleport else "")
-        + "</processing>\n"
-        "</configuration>\n")
+        + ('  <processing><time-to-teleport value="-1"/></processing>\n' if not teleport
+           else "")
+        + "</configuration>\n")
     return GeneratedScenario(config=config, net=net, routes=routes)
