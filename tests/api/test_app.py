@@ -131,7 +131,7 @@ def test_job_succeeds_with_timestamps_and_summary(done_job: dict, h: SimpleNames
     job = done_job["job"]
     assert job["status"] == "succeeded", job
     assert job["error"] is None
-    assert job["spec"] == {**h.SHORT_JOB, "params": {}}
+    assert job["spec"] == {**h.SHORT_JOB, "params": {}, "upload": None}
     assert job["created_at"] <= job["started_at"] <= job["finished_at"]
     assert job["metrics"], "headline metrics expected"
     assert all(isinstance(v, float) for v in job["metrics"].values())
