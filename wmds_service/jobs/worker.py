@@ -213,7 +213,7 @@ def run_job(
                 from wmds_service.runner import run_upload_to_directory
                 from wmds_service.uploads import UploadStore
 
-                metrics = run_upload_to_directory(
+                metrics: Mapping[str, Any] = run_upload_to_directory(
                     spec.upload,
                     UploadStore(Path(config["uploads_dir"])),
                     spec.setup,
