@@ -353,6 +353,9 @@ def _record(traci: Any, ego: str, begin_s: float | None, end_s: float | None,  #
         raise ChildInputError("begin_s", f"{begin_s:g} s is not before the arrival ({drive})")
     if end_s is not None and not math.isnan(arrival) and end_s > arrival + 1e-9:
         raise ChildInputError("end_s", f"{end_s:g} s is after the arrival ({drive})")
+    if end_s is not None and math.isnan(arrival) and rows and rows[-1][0] < end_s - 1e-9:
+        raise ChildInputError("end_s", f"{end_s:g} s is after the end of the scenario at "
+                              f"{t:g} s ({drive})")
     if len(rows) < 2:
         raise ChildInputError("ego", f"'{ego}' is in the network for less than two steps "
                               f"({drive})")
