@@ -16,6 +16,7 @@ from wmds_service.cli import (
     scenarios,
     scenarios_report,
     setups,
+    sumo_maneuvers,
     sweep,
     tire_study,
     tune,
@@ -37,6 +38,7 @@ COMMANDS: tuple[Command, ...] = (
     bench.COMMAND,
     scenarios_report.COMMAND,
     compare_cueing.COMMAND,
+    sumo_maneuvers.COMMAND,
     tune.COMMAND,
 )
 

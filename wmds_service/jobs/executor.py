@@ -322,7 +322,8 @@ class JobExecutor:
         try:
             job_dir.mkdir(parents=True, exist_ok=True)
             config = {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every,
-                      "live_channels": self.live_channels}
+                      "live_channels": self.live_channels,
+                      "uploads_dir": str(self.jobs_dir.parent / "uploads")}
             (job_dir / "job.json").write_text(json.dumps(config, indent=2))
             if has_fork_server():
                 proc = await WarmProcess.start(job.id, job_dir)

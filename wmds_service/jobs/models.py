@@ -42,6 +42,11 @@ TRANSITIONS: frozenset[tuple[JobStatus, JobStatus]] = frozenset(
 )
 
 
+def _param(value: object) -> float | str:
+    """A parameter value as stored: a string (``tire.file``) as it is, anything else a float."""
+    return value if isinstance(value, str) else float(value)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class JobSpec:
     """What to run: the arguments of :func:`wmds_service.runner.run_to_directory`.
@@ -56,22 +61,33 @@ class JobSpec:
         Simulated duration in s; None runs the scenario's own duration.
     params : mapping of str to float or str
         Dotted parameter keys to values (``tire.cornering_stiffness_scale``; a string for
-        ``tire.file``, a shipped tire name).
+        ``tire.file``: a shipped tire name, or a server-side file set from an upload).
+    upload : mapping, optional
+        What to run instead of a library scenario (:mod:`wmds_service.uploads`):
+        ``{"kind": "trajectory", "id": ID}``, ``{"kind": "sumo", "id": ID, "config":
+        "run.sumocfg", "ego": "veh12", "begin_s": s | None, "end_s": s | None}`` or
+        ``{"kind": "maneuvers", "id": ID, "config": "run.sumocfg"}`` (the mining as a job).
+        ``scenario`` then only names the job (``upload:<kind>:<id>``).
     """
 
     scenario: str
     setup: str
     duration_s: float | None = None
     params: Mapping[str, float | str] = field(default_factory=dict)
+    upload: Mapping[str, object] | None = None
 
     def to_dict(self) -> dict[str, object]:
-        """The spec as plain JSON-able values, parameter keys sorted."""
-        return {
+        """The spec as plain JSON-able values, parameter keys sorted (``upload`` only when
+        set, so that the fingerprints of library jobs are unchanged)."""
+        out: dict[str, object] = {
             "scenario": self.scenario,
             "setup": self.setup,
             "duration_s": None if self.duration_s is None else float(self.duration_s),
             "params": {key: _param(self.params[key]) for key in sorted(self.params)},
         }
+        if self.upload is not None:
+            out["upload"] = {key: self.upload[key] for key in sorted(self.upload)}
+        return out
 
     @classmethod
     def from_dict(cls, data: Mapping[str, object]) -> JobSpec:
@@ -83,7 +99,8 @@ class JobSpec:
             scenario=str(data["scenario"]),
             setup=str(data["setup"]),
             duration_s=None if duration is None else float(duration),  # type: ignore[arg-type]
-            params={str(k): _param(v) for k, v in params.items()},
+            params={str(k): _param(v) for k, v in params.items()},  # type: ignore[arg-type]
+            upload=dict(upload) if isinstance(upload := data.get("upload"), Mapping) else None,
         )
 
     def fingerprint(self) -> str:
@@ -130,6 +147,3 @@ class Job:
     pid: int | None = None
 
 
-def _param(value: object) -> float | str:
-    """A parameter value as stored: a string (``tire.file``) as it is, anything else a float."""
-    return value if isinstance(value, str) else float(value)  # type: ignore[arg-type]

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import fcntl
+import functools
 import json
 import math
 import os
@@ -13,12 +15,19 @@ from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Protocol
 
 from wmds_service import runner
+from wmds_service.errors import InputError
 from wmds_service.jobs.errors import DataDirLocked, JobNotFound, JobStateConflict
 from wmds_service.jobs.executor import JobExecutor
 from wmds_service.jobs.models import ArtifactInfo, Job, JobSpec, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import Message, StreamHub, Subscriber, replay
 from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE
+from wmds_service.uploads import (
+    MAX_UNZIPPED_BYTES,
+    MAX_UPLOAD_BYTES,
+    UploadNotFound,
+    UploadStore,
+)
 
 if TYPE_CHECKING:
     from wmds_service.jobs.dask_backend import DaskJobExecutor, WorkerConnection
@@ -87,6 +96,10 @@ class ServiceConfig:
     live_channels : bool
         Workers also send every streamed step's ``run.mcap`` channels to the hub's channel
         listeners (``hub.add_channel_listener``; the Foxglove server).
+    max_upload_bytes : int
+        Size limit of one upload (``data_dir/uploads``, :mod:`wmds_service.uploads`).
+    max_unzipped_bytes : int
+        Most bytes a scenario zip may unpack to.
     """
 
     data_dir: Path
@@ -98,6 +111,8 @@ class ServiceConfig:
     dask_scheduler: str | None = None
     dask_callback_url: str | None = None
     live_channels: bool = False
+    max_upload_bytes: int = MAX_UPLOAD_BYTES
+    max_unzipped_bytes: int = MAX_UNZIPPED_BYTES
 
 
 def _finite_or_none(value: Any) -> Any:
@@ -139,6 +154,8 @@ class JobService:
         self.store: JobStore | None = None
         self.hub = StreamHub(config.stream_queue_size)
         self.executor: JobExecutor | DaskJobExecutor | None = None
+        self.uploads = UploadStore(config.data_dir / "uploads", config.max_upload_bytes,
+                                   max_unzipped_bytes=config.max_unzipped_bytes)
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -252,15 +269,39 @@ class JobService:
         QueueFull
             Too many jobs wait.
         """
-        await asyncio.to_thread(
-            runner.validate_job, spec.scenario, spec.setup, spec.duration_s, dict(spec.params)
-        )
+        # a tire uploaded by the client is a file of the upload store: its path is allowed
+        # (any other tire.file must be a shipped name)
+        tire_uploaded = "tire" in (spec.upload or {})
+        spec = self._resolve_tire(spec)
+        if spec.upload is not None:
+            await asyncio.to_thread(functools.partial(
+                runner.validate_upload_job, dict(spec.upload or {}), self.uploads,
+                spec.setup, spec.duration_s, dict(spec.params),
+                allow_tire_paths=tire_uploaded))
+        else:
+            await asyncio.to_thread(functools.partial(
+                runner.validate_job, spec.scenario, spec.setup, spec.duration_s,
+                dict(spec.params), allow_tire_paths=tire_uploaded))
         job, created = self._store().create(
             spec, idempotency_key=idempotency_key, max_queued=self.config.max_queued
         )
         if created:
             self._executor().notify()
         return job, created
+
+    def _resolve_tire(self, spec: JobSpec) -> JobSpec:
+        """An upload job's ``upload.tire`` (a ``.tir`` upload id) becomes its ``tire.file``
+        parameter: the stored file's path (issue #17 reads it)."""
+        upload = dict(spec.upload or {})
+        tire = upload.pop("tire", None)
+        if tire is None:
+            return spec
+        try:
+            path = self.uploads.tire(str(tire))
+        except UploadNotFound as exc:
+            raise InputError("tire.upload", str(exc)) from None
+        return dataclasses.replace(spec, params={**spec.params, "tire.file": str(path)},
+                                   upload=upload or None)
 
     def get(self, job_id: str) -> Job:
         """The job, or :class:`JobNotFound`."""
