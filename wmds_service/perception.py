@@ -301,7 +301,9 @@ def stimuli(result: Any) -> tuple[dict[str, FloatArray], dict[str, FloatArray]]:
     run's n steps (see the module docstring for what each side feels)."""
     from plant.layout import X
     from wmds_service.control.layout import D
-    from wmds_service.simulation import column
+
+    def column(a: Any, j: int) -> FloatArray:  # a float64 copy of a (float32) record column
+        return np.asarray(a[:, j], dtype=np.float64)
 
     ref = result.reference
     n = result.n_steps
