@@ -103,16 +103,22 @@ def _load_suite(path: Path) -> tuple[str, list[dict[str, Any]]]:
     return suite.get("suite", {}).get("name", path.stem), cases
 
 
-def _run_case(server: str, case: dict[str, Any]) -> dict[str, Any]:
+def _submit(server: str, case: dict[str, Any]) -> str:
     body = {"scenario": case["scenario"], "setup": case["setup"],
             "duration_s": case.get("duration_s"), "params": case.get("params", {})}
-    job = _request(server, "POST", "/v1/jobs", body)
+    job_id: str = _request(server, "POST", "/v1/jobs", body)["id"]
+    return job_id
+
+
+def _metrics(server: str, case: dict[str, Any], job_id: str) -> dict[str, Any]:
+    """Wait for the job, then its metrics.json."""
+    job = _request(server, "GET", f"/v1/jobs/{job_id}")
     while job["status"] in ("queued", "running"):
         time.sleep(0.5)
-        job = _request(server, "GET", f"/v1/jobs/{job['id']}")
+        job = _request(server, "GET", f"/v1/jobs/{job_id}")
     if job["status"] != "succeeded":
-        raise Infra(f"case {case['name']}: job {job['id']} {job['status']}: {job.get('error')}")
-    metrics: dict[str, Any] = _request(server, "GET", f"/v1/jobs/{job['id']}/metrics")
+        raise Infra(f"case {case['name']}: job {job_id} {job['status']}: {job.get('error')}")
+    metrics: dict[str, Any] = _request(server, "GET", f"/v1/jobs/{job_id}/metrics")
     return metrics
 
 
@@ -130,9 +136,10 @@ def main() -> int:
         return 2
     results = []
     try:
-        for case in cases:
-            t0 = time.monotonic()
-            metrics = _run_case(args.server, case)
+        # every case is queued at once: the service runs them on its workers
+        jobs = [(case, _submit(args.server, case), time.monotonic()) for case in cases]
+        for case, job_id, t0 in jobs:
+            metrics = _metrics(args.server, case, job_id)
             results.append((case, _judge(metrics, case["expect"]), time.monotonic() - t0))
             print(f"{case['name']:<32} {'FAIL' if results[-1][1] else 'pass'}", flush=True)
     except Infra as exc:
