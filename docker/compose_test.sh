@@ -151,26 +151,29 @@ log "building $IMAGE on $BASE (pip CA: ${CERT:-pip default}; index: ${INDEX:-PyP
 timing "image build $IMAGE" $(( $(date +%s) - t ))
 
 # ---- 5. the compose suite, twice --------------------------------------------------------------
-# the regression program: the image's own `wmds regress`, else the stand-in mounted from docker/
-if [ -z "${WMDS_REGRESS_CMD:-}" ] && docker run --rm --network none "$IMAGE" \
-        wmds regress --help >/dev/null 2>&1; then
+# The regression program: $WMDS_REGRESS_CMD if set, else the image's own `wmds regress`, else
+# the stand-in docker/standin_regress.py (mounted). A real program runs the suite the image
+# ships (scenarios/suites/urban.toml and its baseline); the stand-in a suite of the same cases
+# in the subset of the format it reads.
+if [ -n "${WMDS_REGRESS_CMD:-}" ]; then
+    MODE=custom
+elif docker run --rm --network none "$IMAGE" wmds regress --help >/dev/null 2>&1; then
     MODE=real
 else
-    MODE=${WMDS_REGRESS_CMD:+custom}
-    MODE=${MODE:-standin}
+    MODE=standin
 fi
 mkdir -p "$WORK/suites"
 chmod 755 "$WORK/suites"
-if [ "$MODE" = real ]; then
-    # the shipped suite and its baseline, as installed in the image
+if [ "$MODE" != standin ]; then
     for f in urban.toml urban.json; do
         docker run --rm --network none "$IMAGE" python3 -c \
             "import sys; from plant.resources import package_path; \
-sys.stdout.write(package_path('scenarios', 'suites', '$f').read_text())" >"$WORK/suites/$f"
+sys.stdout.write(package_path('scenarios', 'suites', '$f').read_text())" >"$WORK/suites/$f" \
+            || { log "the image ships no scenarios/suites/$f"; exit 1; }
     done
-    SUITE_OK=urban
+    SUITE_OK=urban  # by name: the copy installed in the image
 else
-    # stand-in: the urban matrix (every SUMO and highway-env scenario x dynCLC, kinOLC) with the
+    # the urban matrix (every SUMO and highway-env scenario x dynCLC, kinOLC) with the
     # scenario library's own bounds, in the suite format of `wmds regress`
     docker run --rm --network none "$IMAGE" wmds scenarios --json >"$WORK/scenarios.json"
     python3 - "$WORK/scenarios.json" >"$WORK/suites/urban.toml" <<'EOF'
@@ -215,7 +218,6 @@ log "regression program: $MODE; impossible expectation in case $BAD_CASE"
 API_KEY=$(od -An -N16 -tx1 /dev/urandom | tr -d ' \n')
 PORT=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 export WMDS_API_KEY=$API_KEY WMDS_IMAGE=$IMAGE WMDS_PORT=$PORT WMDS_MAX_WORKERS=2
-extra=()
 if [ "$MODE" = standin ]; then
     export WMDS_REGRESS_CMD="python3 /opt/standin_regress.py"
 fi
@@ -244,10 +246,8 @@ EOF
     return $rc
 }
 
-# bad input first would leave nothing to learn; the shipped suite first
-if [ "$MODE" = real ]; then suite_bad=/suites/urban.toml; else suite_bad=/suites/urban.toml; fi
 rc_ok=0; run_suite shipped "$WORK/suites" "$SUITE_OK" || rc_ok=$?
-rc_bad=0; run_suite impossible "$WORK/suites-bad" "$suite_bad" || rc_bad=$?
+rc_bad=0; run_suite impossible "$WORK/suites-bad" /suites/urban.toml || rc_bad=$?
 if docker network ls --format '{{.Name}}' | grep -q "^${PROJECT}_"; then
     log "FAIL: compose created a network: $(docker network ls --format '{{.Name}} {{.Driver}}')"
     exit 1
