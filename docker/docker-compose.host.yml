@@ -11,3 +11,5 @@ services:
       network: host
   regression:
     network_mode: host
+    build:
+      network: host

@@ -21,14 +21,16 @@
 #   WMDS_REGRESS_ARGS  more `wmds regress` options (e.g. "--rtol 0.1 --baseline /suites/b.json")
 #   WMDS_REPORTS       host directory for the reports (default: the wmds-reports volume)
 #   WMDS_REGRESS_CMD   the regression program (default `wmds regress`), given the options above
+# one image for both services (built once, the second build is all cache hits)
+x-build: &build
+  context: ..
+  dockerfile: docker/Dockerfile
+  args:
+    BASE_IMAGE: ${WMDS_BASE_IMAGE:-python:3.11-slim}
 services:
   wmds:
     image: ${WMDS_IMAGE:-wmds:latest}
-    build:
-      context: ..
-      dockerfile: docker/Dockerfile
-      args:
-        BASE_IMAGE: ${WMDS_BASE_IMAGE:-python:3.11-slim}
+    build: *build
     environment:
       WMDS_API_KEY: ${WMDS_API_KEY:?set WMDS_API_KEY (any secret string)}
       WMDS_MAX_WORKERS: ${WMDS_MAX_WORKERS:-2}
@@ -39,6 +41,7 @@ services:
       - wmds-cache:/cache
   regression:
     image: ${WMDS_IMAGE:-wmds:latest}
+    build: *build
     network_mode: "service:wmds"
     depends_on:
       wmds:
