@@ -23,12 +23,18 @@ API_KEY = "schemathesis-key"
 # - positive_data_acceptance on POST /v1/jobs: whether a parameter value is acceptable is
 #   decided by the parameter loader (physical ranges, cross-field rules) and cannot be
 #   written as JSON Schema, so a schema-valid body may get a 422 that names the parameter.
+# The upload routes get a real upload's id (a small trajectory CSV), as the artifact route gets
+# a real job's: an id that names no upload is a 404 no schema can rule out.
 EXCLUDED_CHECKS = "use_after_free"
 CONFIG = """\
 [[operations]]
 include-path = "/v1/jobs"
 include-method = "POST"
 checks.positive_data_acceptance.expected-statuses = ["2xx", "409", "422", "429"]
+
+[[operations]]
+include-path-regex = "^/v1/uploads/."
+parameters = {{ "upload_id" = "{upload_id}" }}
 
 [[operations]]
 include-path = "/v1/jobs/{{job_id}}/artifacts/{{name}}"
@@ -43,7 +49,11 @@ def test_schemathesis_all_checks(server_factory, h: SimpleNamespace, tmp_path: P
     done = http.post("/v1/jobs", json=h.SHORT_JOB).json()
     assert h.wait_status(http, done["id"], timeout_s=90)["status"] == "succeeded"
     config = tmp_path / "schemathesis.toml"
-    config.write_text(CONFIG.format(job_id=done["id"]))
+    csv = "t_s,ax_m_s2,ay_m_s2,yaw_rate_rad_s\n" + "".join(
+        f"{0.1 * k:.1f},0.5,0.2,0.05\n" for k in range(30))
+    up = http.post("/v1/uploads", files={"file": ("drive.csv", csv.encode(), "text/csv")})
+    assert up.status_code in (200, 201), up.text
+    config.write_text(CONFIG.format(job_id=done["id"], upload_id=up.json()["id"]))
     st = Path(sys.executable).with_name("st")
     result = subprocess.run(
         [
