@@ -40,7 +40,10 @@ _DRIVER = textwrap.dedent("""
     venv, checkout = Path(sys.argv[1]).resolve(), Path(sys.argv[2]).resolve()
     def inside(p, d):
         return Path(p).resolve().is_relative_to(d)
-    bad = [p for p in sys.path if p and inside(p, checkout)]
+    # the checkout's own folders (its root or a package in it); a venv inside the checkout
+    # (make's .venv) lends the dependencies and is not the checkout
+    bad = [p for p in sys.path if p and inside(p, checkout)
+           and not inside(p, checkout / ".venv")]
     if bad:
         sys.exit(f"checkout on sys.path: {bad}")
     if any("__editable__" in type(f).__module__ for f in sys.meta_path):
@@ -134,7 +137,8 @@ def test_wheel_holds_every_data_file(installed: Path) -> None:
     missing = []
     for package in ("plant", "wmds_service", "api", "scenarios"):
         for path in (ROOT / package).rglob("*"):
-            if path.is_dir() or "__pycache__" in path.parts or path.suffix in (".py", ".pyc"):
+            if (path.is_dir() or "__pycache__" in path.parts or path.suffix in (".py", ".pyc")
+                    or path.name.startswith(".")):  # repository metadata (.gitattributes)
                 continue
             rel = path.relative_to(ROOT)
             if not (site_dir / rel).is_file():

@@ -102,8 +102,16 @@ def fox_server(server_factory, h):  # type: ignore[no-untyped-def]
 
 def test_foxglove_live_channels_match_run_mcap(fox_server) -> None:  # type: ignore[no-untyped-def]
     http = httpx.Client(base_url=fox_server.url, timeout=10)
-    job = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 2.0}
-    seen = asyncio.run(follow_job(f"ws://127.0.0.1:{fox_server.fox_port}", http, job))
+    # the subscription is sent when the job's channels are advertised, at its start; a run of
+    # a few seconds can stream all its steps before it lands (seen on a loaded machine: 0 of
+    # 100), so a longer run is tried when one arrived without messages
+    for duration_s in (2.0, 20.0, 60.0):
+        job = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": duration_s}
+        seen = asyncio.run(follow_job(f"ws://127.0.0.1:{fox_server.fox_port}", http, job))
+        if seen["channels"] and all(len(seen["messages"].get(c, [])) >= 10
+                                    for c in seen["channels"]):
+            break
+    n_steps = int(round(duration_s / 0.001)) // 20
     job_id = seen["job_id"]
     body = http.get(f"/v1/jobs/{job_id}").json()
     assert body["status"] == "succeeded"
@@ -121,10 +129,9 @@ def test_foxglove_live_channels_match_run_mcap(fox_server) -> None:  # type: ign
         advertised = json.loads(channel["schema"])
         assert advertised == schemas[topic]["schema"]
         got = seen["messages"].get(channel_id, [])
-        # 2 s at one message per 20 steps of 1 ms: 100 steps streamed; the subscription
-        # starts after the advertisement, so the first ones may be missed (half of them on a
-        # loaded 2-core machine, measured): what arrives is a gapless run of steps
-        assert 10 <= len(got) <= 100, (topic, len(got))
+        # one message per 20 steps of 1 ms; the subscription starts after the
+        # advertisement, so the first ones may be missed: what arrives is a gapless run
+        assert 10 <= len(got) <= n_steps, (topic, len(got))
         times = [m["t"] for _, m in got]
         assert np.allclose(np.diff(times), 0.02), (topic, times[:5])
         for _, message in got:
