@@ -98,7 +98,7 @@ def _skip_blas_probe() -> None:
         del sys.modules[blocked]
 
 
-def _compile(func: F, *, refcounted: bool) -> F:
+def _compile(func: F, *, refcounted: bool, inline: bool = False) -> F:
     global _numba_prepared
     if not JIT_ENABLED:
         return func
@@ -117,7 +117,7 @@ def _compile(func: F, *, refcounted: bool) -> F:
         # nogil: a kernel touches no Python object, so other threads (a sweep's feeder, the
         # service) run while it computes
         return njit(cache=True, error_model="numpy", nogil=True,  # type: ignore[no-any-return]
-                    _nrt=refcounted)(func)
+                    _nrt=refcounted, inline="always" if inline else "never")(func)
     finally:
         config.CACHE_DIR = saved
 
@@ -134,6 +134,13 @@ def kernel(func: F) -> F:
     :func:`allocating_kernel` for it.
     """
     return _compile(func, refcounted=False)
+
+
+def inline_kernel(func: F) -> F:
+    """A :func:`kernel` that numba inlines into its callers (its IR, before LLVM): for the
+    small per-block kernels of the hot loop, where a call boundary would cost more than the
+    block itself (measured in ``benchmarks/compare_trees.py``)."""
+    return _compile(func, refcounted=False, inline=True)
 
 
 def allocating_kernel(func: F) -> F:

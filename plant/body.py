@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import P
 
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def platform_acc(
     p: FloatArray, cos_psi: float, sin_psi: float, fbx_sum: float, fby_sum: float,
     mz_sum: float,

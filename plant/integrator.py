@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import N_WHEELS, A, X
 
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def semi_implicit_euler(x: FloatArray, acc: FloatArray, dt: float, x_new: FloatArray) -> None:
     """Advance the mechanical states of ``x`` (X.N,) by ``dt`` [s] with the accelerations
     ``acc`` (A.N,) into ``x_new``; the other entries of ``x_new`` are left as they are."""

@@ -7,13 +7,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import NOISE, P, Y
 
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def imu_outputs(
     p: FloatArray, noise: FloatArray, axb: float, ayb: float, yaw_rate: float, psi_dd: float,
     y: FloatArray,
@@ -30,7 +30,7 @@ def imu_outputs(
     y[Y.IMU_YAW_ACC] = psi_dd + p[P.YAWACC_STD] * noise[NOISE.IMU_YAW_ACC]
 
 
-@kernel
+@inline_kernel
 def encoder_output(p: FloatArray, noise: FloatArray, i: int, omega: float) -> float:
     """Wheel ``i``'s encoder reading of its spin rate ``omega`` [rad/s]."""
     return omega + p[P.ENC_STD] * noise[NOISE.ENCODER + i]

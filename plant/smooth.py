@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 
 TANH_SATURATED = 19.07  # tanh(x) rounds to exactly +-1.0 in float64 from |x| > 19.0616 on
 
 
-@kernel
+@inline_kernel
 def smooth_sign(x: float) -> float:
     """tanh(x), returning +-1 without the call where tanh is +-1 in float64 anyway."""
     if x > TANH_SATURATED:

@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import P, X
 
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def corner_vertical(x: FloatArray, p: FloatArray, i: int, g: float) -> tuple[float, float, float]:
     """Corner ``i``: body-spring force between the body corner and the unsprung mass [N, up on
     the body], tire load Fz [N, >= 0: a lifted wheel carries nothing] and the unsprung mass's
@@ -39,7 +39,7 @@ def corner_vertical(x: FloatArray, p: FloatArray, i: int, g: float) -> tuple[flo
     return f_spring, fz, zu_acc
 
 
-@kernel
+@inline_kernel
 def sprung_body_acc(
     x: FloatArray, p: FloatArray, g: float, heave_force: float, roll_moment: float,
     pitch_moment: float, fbx_sum: float, fby_sum: float,

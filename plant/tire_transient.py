@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import P
 from plant.tire import tire_forces, tire_relaxation_lengths, tire_rolling_resistance_moment
 
@@ -24,13 +24,13 @@ SLIP_STATE_LIMIT = 1.5  # |kappa'|, |alpha'| bound (the .tir KPU/ALP ranges are 
 MIN_RELAXATION_M = 1e-3  # keeps the implicit relaxation update defined for a lifted wheel
 
 
-@kernel
+@inline_kernel
 def clip(v: float, lo: float, hi: float) -> float:
     """``v`` limited to [lo, hi]."""
     return lo if v < lo else (hi if v > hi else v)
 
 
-@kernel
+@inline_kernel
 def low_speed_fade(speed: float, v_fade: float) -> float:
     """1 at standstill, 0 from ``v_fade`` on, raised cosine in between (C1-smooth)."""
     if speed >= v_fade:
@@ -38,7 +38,7 @@ def low_speed_fade(speed: float, v_fade: float) -> float:
     return 0.5 * (1.0 + math.cos(math.pi * speed / v_fade))
 
 
-@kernel
+@inline_kernel
 def transient_slips(
     tp: FloatArray, fz: float, kappa_t: float, alpha_t: float, vcx: float, vsx: float,
     vcy: float, dt: float,
@@ -58,7 +58,7 @@ def transient_slips(
             clip(alpha_new, -SLIP_STATE_LIMIT, SLIP_STATE_LIMIT))
 
 
-@kernel
+@inline_kernel
 def contact_forces(
     p: FloatArray, tp: FloatArray, fz: float, kappa_t: float, alpha_t: float, vcx: float,
     vsx: float, vcy: float, fade: float,

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import P, U, X
 from plant.smooth import smooth_sign
 from plant.tire_transient import clip
@@ -26,7 +26,7 @@ FloatArray = NDArray[np.float64]
 BEARING_RATE_SCALE_RAD_S = 0.01  # tanh width of the steer bearing Coulomb friction
 
 
-@kernel
+@inline_kernel
 def current_loop(
     i_ref: float, i: float, v_int: float, emf: float, r: float, decay: float,
     kp: float, ki: float, vbus: float, dt: float,
@@ -44,7 +44,7 @@ def current_loop(
     return i_new, v_int, v
 
 
-@kernel
+@inline_kernel
 def drive_unit(
     x: FloatArray, u: FloatArray, p: FloatArray, i: int, fx: float, my: float,
     r_loaded: float, x_new: FloatArray,
@@ -70,7 +70,7 @@ def drive_unit(
     return hub_torque, omega_dot, v_d * i_d
 
 
-@kernel
+@inline_kernel
 def steer_unit(
     x: FloatArray, u: FloatArray, p: FloatArray, i: int, mz: float, fz: float, fade: float,
     x_new: FloatArray,

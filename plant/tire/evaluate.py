@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from plant._jit import kernel
+from plant._jit import inline_kernel, kernel
 from plant.tire._layout import FITTYP
 from plant.tire.mf6x import (
     mf6x_cornering_stiffness,
@@ -33,7 +33,7 @@ from plant.tire.parameters import TireParameters
 _MF6X_THRESHOLD = 40.0
 
 
-@kernel
+@inline_kernel
 def tire_forces(
     p: npt.NDArray[np.float64],
     fz: float,
@@ -70,7 +70,7 @@ def tire_cornering_stiffness(p: npt.NDArray[np.float64], fz: float) -> float:
     return mf52_cornering_stiffness(p, fz)
 
 
-@kernel
+@inline_kernel
 def tire_relaxation_lengths(p: npt.NDArray[np.float64], fz: float) -> tuple[float, float]:
     """(sigma_kappa, sigma_alpha) (m) of any version: MF 5.2 PTX/PTY, MF 6.x K / C."""
     if p[FITTYP] > _MF6X_THRESHOLD:
@@ -78,7 +78,7 @@ def tire_relaxation_lengths(p: npt.NDArray[np.float64], fz: float) -> tuple[floa
     return relaxation_lengths(p, fz)
 
 
-@kernel
+@inline_kernel
 def tire_rolling_resistance_moment(
     p: npt.NDArray[np.float64], fz: float, fx: float, vx: float
 ) -> float:

@@ -27,7 +27,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel, kernel
 
 FloatArray = NDArray[np.float64]
 MIN_WEIGHT_RATIO = 1e-6
@@ -53,7 +53,7 @@ class DW(IntEnum):
 DISTRIBUTE_WORK = DW.N  # scratch floats of distribute_forces
 
 
-@kernel
+@inline_kernel
 def wheel_loads(
     ax: float, ay: float, m: float, g: float, h: float, load_inv: FloatArray, out: FloatArray
 ) -> None:

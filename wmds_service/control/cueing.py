@@ -15,13 +15,13 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from wmds_service.control.layout import CS, REF, C
 
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def tilt_track(
     theta: float, rate: float, target: float, rate_max: float, acc_max: float, dt: float
 ) -> tuple[float, float]:
@@ -52,7 +52,7 @@ def tilt_track(
     return theta + rate_new * dt, rate_new
 
 
-@kernel
+@inline_kernel
 def tilt_target(accel: float, g: float, max_angle: float) -> float:
     """Tilt angle whose gravity component renders ``accel`` [m/s²], within ``max_angle``."""
     s = accel / g
@@ -64,7 +64,7 @@ def tilt_target(accel: float, g: float, max_angle: float) -> float:
     return math.asin(s)
 
 
-@kernel
+@inline_kernel
 def washout_accel(
     px: float, py: float, vx: float, vy: float, cos_psi: float, sin_psi: float, kv: float,
     kd: float,
@@ -76,7 +76,7 @@ def washout_accel(
     return cos_psi * ax_e + sin_psi * ay_e, -sin_psi * ax_e + cos_psi * ay_e
 
 
-@kernel
+@inline_kernel
 def mpc_demand(
     cs_new: FloatArray, ref: FloatArray, cos_psi: float, sin_psi: float,
 ) -> tuple[float, float, float, float]:
@@ -96,7 +96,7 @@ def mpc_demand(
     return cos_psi * ax_e + sin_psi * ay_e, -sin_psi * ax_e + cos_psi * ay_e, tx, ty
 
 
-@kernel
+@inline_kernel
 def mca_step(
     cs: FloatArray, cs_new: FloatArray, ref: FloatArray, c: FloatArray, px: float, py: float,
     vx: float, vy: float, cos_psi: float, sin_psi: float,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import Y
 from wmds_service.control.layout import CS, REF, C
 
@@ -19,7 +19,7 @@ STANDSTILL_LEAK_S = 0.5  # s, integrator leak time constant at standstill
 STOP_HOLD_GAIN_1_S = 2.0  # full scale: velocity feedback while the vehicle stands still
 
 
-@kernel
+@inline_kernel
 def yaw_demand(ref: FloatArray, c: FloatArray, psi: float, yaw_rate: float,
                fade: float) -> float:
     """Full yaw (paper §3.1) with yaw-orientation feedback, the one feedback the open-loop
@@ -31,7 +31,7 @@ def yaw_demand(ref: FloatArray, c: FloatArray, psi: float, yaw_rate: float,
         ref[REF.YAW_RATE] - yaw_rate))
 
 
-@kernel
+@inline_kernel
 def pi_rejection(
     cs: FloatArray, cs_new: FloatArray, y_meas: FloatArray, c: FloatArray, speed: float,
     ax_dem: float, ay_dem: float, yaw_dem: float,
@@ -71,7 +71,7 @@ def pi_rejection(
             yaw_dem + (c[C.KP_YAW] * ez + iz))
 
 
-@kernel
+@inline_kernel
 def full_scale_guard(ref: FloatArray, c: FloatArray, vxb: float, vyb: float, ax_cmd: float,
                      ay_cmd: float) -> tuple[float, float]:
     """When the WMDS drives the maneuver at full scale (washout off): braking to a stop ends

@@ -31,7 +31,7 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel, kernel
 from plant.layout import U, Y
 from plant.smooth import smooth_sign
 from plant.tire import tire_forces
@@ -59,7 +59,7 @@ class MW(IntEnum):
     N = NU + 3
 
 
-@kernel
+@inline_kernel
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     if -math.pi <= a < math.pi:
@@ -67,7 +67,7 @@ def wrap_pi(a: float) -> float:
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@kernel
+@inline_kernel
 def smoothstep(t: float) -> float:
     """3 t^2 - 2 t^3 on [0, 1], clipped outside: a C1 blend from 0 to 1."""
     if t <= 0.0:
@@ -77,7 +77,7 @@ def smoothstep(t: float) -> float:
     return t * t * (3.0 - 2.0 * t)
 
 
-@kernel
+@inline_kernel
 def slip_residual(alpha: float, c_alpha: float, f_mag: float, phi: float, sgn: float) -> float:
     """eq. (4): lateral tire force c*alpha minus the demanded lateral component (eq. 3)."""
     return c_alpha * alpha - sgn * f_mag * math.sin(phi - alpha)
@@ -212,7 +212,7 @@ def solve_slips_mf(
     return alpha, kappa, False
 
 
-@kernel
+@inline_kernel
 def bounded_steer_step(step: float, f_rate: float, f_mag: float, speed: float, f_floor: float,
                        c_alpha: float, sigma: float, dt: float) -> float:
     """The steer demand's step [rad] toward the target (``step`` wanted) bounded so that
@@ -231,7 +231,7 @@ def bounded_steer_step(step: float, f_rate: float, f_mag: float, speed: float, f
     return min(max(step, -s_max), s_max)
 
 
-@kernel
+@inline_kernel
 def wheel_command(
     c: NDArray[np.float64], tp: NDArray[np.float64], vx: float, vy: float, fx: float,
     fy: float, fz: float, ws: NDArray[np.float64], ws_new: NDArray[np.float64],
@@ -312,7 +312,7 @@ def wheel_command(
     return delta_dem, f_long * c[C.R_WHEEL], alpha * w  # eq. (1)
 
 
-@kernel
+@inline_kernel
 def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: int,
                         vx: float, vy: float, fz: float) -> float:
     """Damping torque [N m] of wheel ``i``'s spin on its tread (beyond the paper, issue #11).
@@ -332,7 +332,7 @@ def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: 
     return c[C.SPIN_DAMP] * w_sd * r_l * (y_meas[Y.WHEEL_SPEED + i] * r_l - v_now)
 
 
-@kernel
+@inline_kernel
 def motion_control_step(
     cs: NDArray[np.float64], cs_new: NDArray[np.float64], c: NDArray[np.float64],
     tp: NDArray[np.float64], ax_cmd: float, ay_cmd: float, yaw_cmd: float, vxb: float,

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel
 from plant.layout import X, Y
 from wmds_service.control.layout import CS, C, StateSource
 from wmds_service.control.observer import observer_step
@@ -21,7 +21,7 @@ from wmds_service.control.observer import observer_step
 FloatArray = NDArray[np.float64]
 
 
-@kernel
+@inline_kernel
 def estimate_state(
     cs: FloatArray, cs_new: FloatArray, y_meas: FloatArray, x_true: FloatArray, c: FloatArray,
     work: FloatArray,
