@@ -217,35 +217,23 @@ def run_job(
 
         extra: dict[str, Any] = {"on_channels": on_channels} if config.get("live_channels") else {}
         try:
+            options: dict[str, Any] = {
+                "duration_s": spec.duration_s,
+                "params": dict(spec.params) or None,
+                "on_sample": on_sample,
+                "sample_every": int(config.get("sample_every", 20)),
+                "seed": int(config.get("seed", 0)),
+                "allow_tire_paths": True,  # the service checked the spec (see submit)
+            }
             if spec.upload is not None:
                 from wmds_service.runner import run_upload_to_directory
                 from wmds_service.uploads import UploadStore
 
                 metrics: Mapping[str, Any] = run_upload_to_directory(
-                    spec.upload,
-                    UploadStore(Path(config["uploads_dir"])),
-                    spec.setup,
-                    work_dir,
-                    duration_s=spec.duration_s,
-                    params=dict(spec.params) or None,
-                    on_sample=on_sample,
-                    sample_every=int(config.get("sample_every", 20)),
-                    seed=int(config.get("seed", 0)),
-                    allow_tire_paths=True,  # the service checked the spec (see submit)
-                )
+                    spec.upload, UploadStore(Path(config["uploads_dir"])), spec.setup,
+                    work_dir, **options)
             else:
-                metrics = run(
-                    spec.scenario,
-                    spec.setup,
-                    work_dir,
-                    duration_s=spec.duration_s,
-                    params=dict(spec.params) or None,
-                    on_sample=on_sample,
-                    sample_every=int(config.get("sample_every", 20)),
-                    seed=int(config.get("seed", 0)),
-                    allow_tire_paths=True,  # the service checked the spec (see submit)
-                    **extra,
-                )
+                metrics = run(spec.scenario, spec.setup, work_dir, **options, **extra)
             summary = summarize(metrics)
         except Exception as error:  # every failure is the job's, reported to the server
             traceback.print_exc()

@@ -11,9 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plant import _jit
 from plant.layout import X
-from plant.params import PlantParams, load_plant_params
+from plant.params import PlantParams
 from wmds_service.control.layout import D
 from wmds_service.control.params import (
     SETUPS,
@@ -106,43 +105,34 @@ print(_jit.JIT_ENABLED)
 """
 
 
-def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
+def _run_loop_script(out: Path, no_jit: bool) -> None:
     env = dict(os.environ)
-    env["WMDS_NO_JIT"] = "1" if _jit.JIT_ENABLED else "0"
+    env["WMDS_NO_JIT"] = "1" if no_jit else "0"
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
-    out = tmp_path / "loop.npz"
     proc = subprocess.run(
         [sys.executable, "-c", _LOOP_SCRIPT, str(out)], cwd=REPO, env=env,
         capture_output=True, text=True, timeout=600, check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1] == str(not _jit.JIT_ENABLED)
-    theirs = np.load(out)
-    plant = load_plant_params()
-    control = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1})
-    control_mf = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
-                                               "mc.slip_model": 1})
-    ref = build_paper_reference("horizontal8", plant.solver.dt_s).truncated(0.3)
+    assert proc.stdout.strip().splitlines()[-1] == str(not no_jit)  # JIT_ENABLED in the child
+
+
+def test_plain_and_compiled_loop_agree(tmp_path: Path) -> None:
+    """The same runs (4 setups, 2 with the MF slip model, 1 with the observer on noisy
+    sensors) in a plain-Python child and a compiled child agree."""
+    _run_loop_script(tmp_path / "plain.npz", no_jit=True)
+    _run_loop_script(tmp_path / "compiled.npz", no_jit=False)
+    plain = np.load(tmp_path / "plain.npz")
+    compiled = np.load(tmp_path / "compiled.npz")
+    assert set(plain.files) == set(compiled.files) and plain.files
     worst = 0.0
-    control_obs = load_control_params(overrides={"tilt.enabled": 1, "washout.enabled": 1,
-                                                "mc.state_source": 2})
-    noisy = load_plant_params(overrides={"sensors.imu_accel_noise_std_m_s2": 0.05,
-                                         "sensors.imu_gyro_bias_rad_s": 0.001,
-                                         "sensors.encoder_noise_std_rad_s": 0.1})
-    runs = [(name, setup, control, plant) for name, setup in SETUPS.items()]
-    runs += [("dynOLC+mf", SETUPS["dynOLC"], control_mf, plant),
-             ("dynCLC+mf", SETUPS["dynCLC"], control_mf, plant),
-             ("dynCLC+observer", SETUPS["dynCLC"], control_obs, noisy)]
-    for name, setup, ctl, pl in runs:
-        r = simulate(ref, setup, pl, ctl, start_moving=True, record_dtype=np.float64)
-        assert np.abs(r.diagnostics[:, D.TILT_Y]).max() > 0.0, "tilt not exercised"
-        for field in ("states", "outputs", "inputs", "diagnostics"):
-            mine = getattr(r, field)
-            other = theirs[f"{name}.{field}"]
-            assert mine.shape == other.shape and np.all(np.isfinite(mine))
-            worst = max(worst, float((np.abs(mine - other) / (1.0 + np.abs(other))).max()))
-            np.testing.assert_allclose(mine, other, rtol=1e-9, atol=1e-9,
-                                       err_msg=f"{name}.{field}")
+    for key in plain.files:
+        mine, other = compiled[key], plain[key]
+        if key.endswith(".diagnostics"):
+            assert np.abs(mine[:, D.TILT_Y]).max() > 0.0, f"{key}: tilt not exercised"
+        assert mine.shape == other.shape and np.all(np.isfinite(mine)), key
+        worst = max(worst, float((np.abs(mine - other) / (1.0 + np.abs(other))).max()))
+        np.testing.assert_allclose(mine, other, rtol=1e-9, atol=1e-9, err_msg=key)
     print(f"closed loop plain vs compiled (0.3 s horizontal-8, 4 setups, 2 with the MF slip "
           "model, 1 with the observer on noisy sensors): max rel diff "
           f"{worst:.2e}")
