@@ -15,7 +15,6 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from api.server import UnsafeBindError, serve
 from wmds_service.cli import registry
 from wmds_service.cli.command import Command
 
@@ -44,6 +43,10 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_serve(args: argparse.Namespace) -> int:
     """Run ``serve`` from parsed flags; exit status 2 when the bind is refused."""
+    # The server (FastAPI, the job service) is imported here, not at the top: every other
+    # command of the console script starts without it (~2 s of imports).
+    from api.server import UnsafeBindError, serve
+
     try:
         serve(
             host=args.host,
