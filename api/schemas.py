@@ -79,6 +79,11 @@ class JobRequest(_Strict):
         le=MAX_DURATION_S,
         description="Simulated duration in s; null runs the scenario's own duration.",
     )
+    plots: bool = Field(
+        default=False,
+        description="Also draw the PNG plots (error_cdf, timeseries, workspace, perception; "
+        "~0.7 s of CPU per job). Off by default: the results are metrics.json and run.mcap.",
+    )
     params: dict[ParamKey, float] = Field(
         default_factory=dict,
         max_length=MAX_PARAMS,
@@ -138,6 +143,7 @@ class JobRequest(_Strict):
             duration_s=self.duration_s,
             params=params,
             upload=upload,
+            plots=self.plots,
         )
 
 
@@ -149,6 +155,7 @@ class JobSpecOut(BaseModel):
     duration_s: float | None
     params: dict[str, float | str]
     upload: dict[str, JsonValue] | None = None
+    plots: bool = False
 
 
 class JobOut(BaseModel):
@@ -179,6 +186,7 @@ class JobOut(BaseModel):
                 duration_s=job.spec.duration_s,
                 params=dict(job.spec.params),
                 upload=None if job.spec.upload is None else dict(job.spec.upload),  # type: ignore[arg-type]
+                plots=job.spec.plots,
             ),
             error=job.error,
             metrics=None if job.summary is None else dict(job.summary),

@@ -1,4 +1,5 @@
-"""Artifacts of a run: ``metrics.json``, ``run.mcap`` (Foxglove-ready), PNG plots.
+"""Artifacts of a run: ``metrics.json``, ``run.mcap`` (Foxglove-ready); the PNG plots are
+:mod:`wmds_service.plots`.
 
 Files are written under a temporary name and renamed, so a reader never sees half a file.
 """
@@ -22,7 +23,6 @@ from wmds_service.simulation import SimulationResult
 
 MCAP_CHUNK_ROWS = 500  # samples per MCAP chunk (~0.8 MB of JSON before zstd)
 REFERENCE_ROWS = 2000  # samples converted to Python rows at a time (reference writer)
-PLOT_POINTS = 5000  # samples per line of perception.png
 
 
 @contextmanager
@@ -206,108 +206,3 @@ def _json_with_null(names: tuple[str, ...], values: tuple[float, ...]) -> bytes:
     """One JSON message with non-finite values as null (JSON has no NaN)."""
     return json.dumps({n: (v if np.isfinite(v) else None)
                        for n, v in zip(names, values, strict=True)}).encode()
-
-
-def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
-    """Error CDFs per axis (paper Fig. 11/12), reference vs simulated (Fig. 9/10), path,
-    perceived vehicle vs perceived simulator (``perception.png``).
-
-    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
-    before the figure is drawn: a third of the plotting time)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    ref = result.reference
-    n = result.n_steps
-    t = result.t_s
-    sim = result.perceived()
-    refs = (ref.ax_m_s2[:n], ref.ay_m_s2[:n], ref.yaw_acc_rad_s2[:n])
-    labels = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
-    paths = []
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for a, r, s, (name, unit) in zip(axes, refs, sim, labels, strict=True):
-        e = np.sort(np.abs(r - s))
-        a.plot(e, np.linspace(0, 100, e.shape[0]))
-        a.set_xlabel(f"|Δ{name}| [{unit}]")
-        a.set_ylabel("CDF [%]")
-        a.grid(True)
-    fig.suptitle(f"{ref.name} / {result.setup.name}: error CDF (eq. 9-11)")
-    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
-    paths.append(_save(fig, out_dir / "error_cdf.png"))
-    plt.close(fig)
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-    for a, r, s, (name, unit) in zip(axes, refs, sim, labels, strict=True):
-        a.plot(t, r, label="reference")
-        a.plot(t, s, label="simulated", alpha=0.8)
-        a.set_ylabel(f"{name} [{unit}]")
-        a.grid(True)
-    axes[0].legend(loc="upper right")
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{ref.name} / {result.setup.name}")
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
-    paths.append(_save(fig, out_dir / "timeseries.png"))
-    plt.close(fig)
-    fig, a = plt.subplots(figsize=(5.5, 5.5))
-    a.plot(result.states[:, X.POS_X], result.states[:, X.POS_Y], label="WMDS CG")
-    a.plot(result.states[0, X.POS_X], result.states[0, X.POS_Y], "ko", label="start")
-    a.set_aspect("equal", adjustable="datalim")
-    a.set_xlabel("x [m]")
-    a.set_ylabel("y [m]")
-    a.grid(True)
-    a.legend()
-    a.set_title(f"hall floor: {ref.name} / {result.setup.name}")
-    fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
-    paths.append(_save(fig, out_dir / "workspace.png"))
-    plt.close(fig)
-    paths.append(_perception_plot(plt, result, out_dir / "perception.png"))
-    return paths
-
-
-def _perception_plot(plt: Any, result: SimulationResult, path: Path) -> Path:
-    """Perceived vehicle vs perceived simulator per channel (``perception.py``), the
-    detection threshold as a band and the false cues shaded."""
-    from wmds_service.perception import (
-        CHANNEL_UNITS,
-        CHANNELS,
-        false_cue_mask,
-        load_perception_params,
-        perceived_signals,
-    )
-
-    params = load_perception_params()
-    sig = perceived_signals(result, params)
-    # every k-th sample (the perceived signals are low-passed: 5000 points show them), and a
-    # false cue shaded where any sample of a block has one (short ones stay visible)
-    k = max(1, result.n_steps // PLOT_POINTS)
-    starts = np.arange(0, result.n_steps, k)
-    t = result.t_s[::k]
-    fig, axes = plt.subplots(len(CHANNELS), 1, figsize=(10, 10), sharex=True)
-    for a, ch in zip(axes, CHANNELS, strict=True):
-        veh, sim = sig[ch]
-        th = params.threshold.of(ch)
-        cue = np.maximum.reduceat(false_cue_mask(veh, sim, th), starts)
-        a.axhspan(-th, th, color="0.85", label="below threshold")
-        a.plot(t, veh[::k], label="perceived vehicle")
-        a.plot(t, sim[::k], label="perceived simulator", alpha=0.8)
-        lo = min(float(veh.min()), float(sim.min()), -th)
-        hi = max(float(veh.max()), float(sim.max()), th)
-        a.fill_between(t, lo, hi, where=cue, color="tab:red", alpha=0.15, linewidth=0,
-                       label="false cue")
-        a.set_ylabel(f"{ch} [{CHANNEL_UNITS[ch].replace('^2', '²')}]")
-        a.grid(True)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=4)
-    axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{result.reference.name} / {result.setup.name}: perceived motion "
-                 "(otoliths fx, fy; canals roll, pitch, yaw rate)")
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
-    _save(fig, path)
-    plt.close(fig)
-    return path
-
-
-def _save(fig: Any, path: Path) -> Path:
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=90)
-    return path

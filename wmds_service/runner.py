@@ -48,7 +48,8 @@ from wmds_service.control.params import (
 )
 from wmds_service.errors import InputError
 from wmds_service.metrics import compute_metrics
-from wmds_service.outputs import write_mcap, write_metrics, write_plots
+from wmds_service.outputs import write_mcap, write_metrics
+from wmds_service.plots import PlotProcess, plot_data, write_plots
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import ScenarioInfo, file_spec, get_scenario, resolve
 from wmds_service.scenarios import list_scenarios as _list_scenarios
@@ -358,13 +359,28 @@ def _frame_emitter(on_sample: FrameCallback, every: int,
 
 def write_artifacts(
     result: SimulationResult, metrics: dict[str, Any], out_dir: Path, *, mcap: bool = True,
-    plots: bool = True,
+    plots: bool = True, plotter: PlotProcess | None = None,
 ) -> None:
-    """MCAP, plots and metrics.json of a run. The plots are drawn in a thread while the
-    MCAP is written: the MCAP's kernels and zstd run without the GIL, so the two overlap
-    on a second core. matplotlib is imported only when plots are asked for."""
+    """MCAP, plots and metrics.json of a run.
+
+    The plots are drawn while the MCAP is written: by ``plotter`` (a
+    :class:`~wmds_service.plots.PlotProcess` started before the run, which has imported
+    matplotlib meanwhile) when given, else in a thread (the MCAP's kernels and zstd run
+    without the GIL, so the two overlap in part). matplotlib is imported only when plots
+    are asked for; a ``plotter`` is closed unused when they are not."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    if mcap and plots:
+    if plotter is not None and not plots:
+        plotter.close()
+        plotter = None
+    if plotter is not None:
+        try:
+            plotter.submit(plot_data(result), out_dir)
+            if mcap:
+                write_mcap(result, out_dir)
+            plotter.result()  # a plotting error is raised here
+        finally:
+            plotter.close()
+    elif mcap and plots:
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="wmds-plots") as pool:
@@ -382,14 +398,15 @@ def run_to_directory(
     scenario: str, setup: str, out_dir: Path | str, *, duration_s: float | None = None,
     params: Mapping[str, Any] | None = None, on_sample: FrameCallback | None = None,
     sample_every: int = 20, seed: int = 0, on_channels: ChannelCallback | None = None,
-    allow_tire_paths: bool = False,
+    allow_tire_paths: bool = False, plots: bool = True,
 ) -> dict[str, Any]:
-    """Validate, run, and write metrics.json, run.mcap and plots into ``out_dir``
-    (``allow_tire_paths``: ``tire.file`` may be a path, see :func:`prepare_job`)."""
+    """Validate, run, and write metrics.json, run.mcap and (``plots``) the plots into
+    ``out_dir`` (``allow_tire_paths``: ``tire.file`` may be a path, see
+    :func:`prepare_job`)."""
     job = prepare_job(scenario, setup, duration_s, params, allow_tire_paths=allow_tire_paths)
     result, metrics = run_job(job, on_sample=on_sample, sample_every=sample_every, seed=seed,
                               on_channels=on_channels)
-    write_artifacts(result, metrics, Path(out_dir))
+    write_artifacts(result, metrics, Path(out_dir), plots=plots)
     return metrics
 
 
@@ -458,7 +475,7 @@ def run_upload_to_directory(
     upload: Mapping[str, Any], store: UploadStore, setup: str, out_dir: Path | str, *,
     duration_s: float | None = None, params: Mapping[str, Any] | None = None,
     on_sample: FrameCallback | None = None, sample_every: int = 20, seed: int = 0,
-    allow_tire_paths: bool = False,
+    allow_tire_paths: bool = False, plots: bool = True,
 ) -> dict[str, Any]:
     """:func:`run_to_directory` for an upload job (``JobSpec.upload``)."""
     spec = upload_source_spec(upload, store)
@@ -472,5 +489,5 @@ def run_upload_to_directory(
                                            allow_tire_paths=allow_tire_paths)
     result, metrics = run_job(job, reference=ref, on_sample=on_sample,
                               sample_every=sample_every, seed=seed)
-    write_artifacts(result, metrics, Path(out_dir))
+    write_artifacts(result, metrics, Path(out_dir), plots=plots)
     return metrics

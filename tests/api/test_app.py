@@ -136,7 +136,7 @@ def test_job_succeeds_with_timestamps_and_summary(done_job: dict, h: SimpleNames
     job = done_job["job"]
     assert job["status"] == "succeeded", job
     assert job["error"] is None
-    assert job["spec"] == {**h.SHORT_JOB, "params": {}, "upload": None}
+    assert job["spec"] == {**h.SHORT_JOB, "params": {}, "upload": None, "plots": False}
     assert job["created_at"] <= job["started_at"] <= job["finished_at"]
     assert job["metrics"], "headline metrics expected"
     assert all(isinstance(v, float) for v in job["metrics"].values())
@@ -184,6 +184,45 @@ def test_artifacts_listed_with_sha256(client: TestClient, done_job: dict) -> Non
     mcap = client.get(f"/v1/jobs/{job_id}/artifacts/run.mcap")
     assert mcap.content[:8] == b"\x89MCAP0\r\n"
     assert mcap.headers["content-type"] == "application/octet-stream"
+
+
+PLOT_NAMES = {"error_cdf.png", "timeseries.png", "workspace.png", "perception.png"}
+
+
+def test_a_job_draws_plots_only_when_asked(client: TestClient, done_job: dict,
+                                           h: SimpleNamespace) -> None:
+    names = {a["name"] for a in
+             client.get(f"/v1/jobs/{done_job['job']['id']}/artifacts").json()["artifacts"]}
+    assert names == {"run.mcap", "metrics.json"}  # the default: no plots
+    response = client.post("/v1/jobs", json={**GOOD, "duration_s": 1.0, "plots": True})
+    assert response.status_code == 201, response.text
+    assert response.json()["spec"]["plots"] is True
+    job = h.wait_status(client, response.json()["id"], timeout_s=90)
+    assert job["status"] == "succeeded", job
+    listing = client.get(f"/v1/jobs/{job['id']}/artifacts").json()["artifacts"]
+    assert {a["name"] for a in listing} == {"run.mcap", "metrics.json"} | PLOT_NAMES
+    for artifact in listing:
+        if artifact["name"].endswith(".png"):
+            png = client.get(f"/v1/jobs/{job['id']}/artifacts/{artifact['name']}").content
+            assert png[:8] == b"\x89PNG\r\n\x1a\n"
+            assert hashlib.sha256(png).hexdigest() == artifact["sha256"]
+
+
+def test_plots_must_be_a_boolean(client: TestClient) -> None:
+    response = client.post("/v1/jobs", json={**GOOD, "plots": "yes"})
+    assert response.status_code == 422
+    assert response.json()["detail"][0]["field"] == "plots"
+
+
+def test_plots_change_the_fingerprint_only_when_on() -> None:
+    from wmds_service.jobs.models import JobSpec
+
+    plain = JobSpec(scenario="horizontal8", setup="dynCLC", duration_s=1.0)
+    assert "plots" not in plain.to_dict()  # library jobs keep their fingerprints
+    drawn = JobSpec(scenario="horizontal8", setup="dynCLC", duration_s=1.0, plots=True)
+    assert drawn.fingerprint() != plain.fingerprint()
+    assert JobSpec.from_dict(drawn.to_dict()) == drawn
+    assert JobSpec.from_dict(plain.to_dict()) == plain
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,8 @@ from mcap.reader import make_reader
 from plant.layout import X, Y
 from wmds_service.control.layout import D
 from wmds_service.control.params import SETUPS
-from wmds_service.outputs import write_mcap, write_metrics, write_plots
+from wmds_service.outputs import write_mcap, write_metrics
+from wmds_service.plots import write_plots
 from wmds_service.runner import prepare_job
 from wmds_service.scenarios.paper import build_reference
 from wmds_service.simulation import SimulationResult, simulate

@@ -237,7 +237,8 @@ def test_run_metrics_have_the_perception_keys_and_the_stimuli_are_consistent(
     from plant.layout import Y
     from plant.params import GRAVITY_M_S2
     from wmds_service.control.layout import D
-    from wmds_service.outputs import write_metrics, write_plots
+    from wmds_service.outputs import write_metrics
+    from wmds_service.plots import write_plots
     from wmds_service.runner import prepare_job, run_job
     from wmds_service.scenarios.path_reference import jerk_magnitude
 

@@ -11,6 +11,7 @@ from wmds_service.cli.command import Command, parse_set
 from wmds_service.errors import InputError
 
 if TYPE_CHECKING:
+    from wmds_service.plots import PlotProcess
     from wmds_service.scenarios.sumocfg_source import ConfigRun
 
 
@@ -37,6 +38,7 @@ def add_arguments(r: argparse.ArgumentParser) -> None:
     r.add_argument("--seed", type=int, default=0, help="traffic / noise seed")
     r.add_argument("--out", required=True, help="output folder")
     r.add_argument("--no-mcap", action="store_true", help="skip the MCAP log")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
 
 def summary_table(metrics: dict[str, Any]) -> str:
@@ -83,6 +85,21 @@ def sumo_config_run(args: argparse.Namespace) -> ConfigRun:
 
 
 def run(args: argparse.Namespace) -> int:
+    plotter = None
+    if not args.no_plots:
+        # forked now, while this process is light and has no threads: the child imports
+        # matplotlib during the run and draws while the MCAP is written
+        from wmds_service.plots import PlotProcess
+
+        plotter = PlotProcess()
+    try:
+        return _run(args, plotter)
+    finally:
+        if plotter is not None:
+            plotter.close()
+
+
+def _run(args: argparse.Namespace, plotter: PlotProcess | None) -> int:
     from wmds_service.runner import prepare_job, prepare_trajectory_job, run_job, write_artifacts
 
     params = parse_set(args.set)
@@ -107,10 +124,11 @@ def run(args: argparse.Namespace) -> int:
                           allow_tire_paths=True)
         result, metrics = run_job(job, seed=args.seed)
     out = Path(args.out)
-    write_artifacts(result, metrics, out, mcap=not args.no_mcap)
+    write_artifacts(result, metrics, out, mcap=not args.no_mcap, plots=not args.no_plots,
+                    plotter=plotter)
     print(summary_table(metrics))
     print(f"wrote {out}/metrics.json" + ("" if args.no_mcap else f", {out}/run.mcap") +
-          ", plots")
+          ("" if args.no_plots else ", plots"))
     return 0
 
 

@@ -68,6 +68,10 @@ class JobSpec:
         "run.sumocfg", "ego": "veh12", "begin_s": s | None, "end_s": s | None}`` or
         ``{"kind": "maneuvers", "id": ID, "config": "run.sumocfg"}`` (the mining as a job).
         ``scenario`` then only names the job (``upload:<kind>:<id>``).
+    plots : bool
+        Also draw the PNG plots (error CDF, time series, hall floor, perception; ~0.7 s of
+        CPU per job, more than a short job's simulation and MCAP together). Off by default:
+        a service job's results are ``metrics.json`` and ``run.mcap``.
     """
 
     scenario: str
@@ -75,10 +79,12 @@ class JobSpec:
     duration_s: float | None = None
     params: Mapping[str, float | str] = field(default_factory=dict)
     upload: Mapping[str, object] | None = None
+    plots: bool = False
 
     def to_dict(self) -> dict[str, object]:
         """The spec as plain JSON-able values, parameter keys sorted (``upload`` only when
-        set, so that the fingerprints of library jobs are unchanged)."""
+        set and ``plots`` only when true, so that the fingerprints of library jobs are
+        unchanged)."""
         out: dict[str, object] = {
             "scenario": self.scenario,
             "setup": self.setup,
@@ -87,6 +93,8 @@ class JobSpec:
         }
         if self.upload is not None:
             out["upload"] = {key: self.upload[key] for key in sorted(self.upload)}
+        if self.plots:
+            out["plots"] = True
         return out
 
     @classmethod
@@ -101,6 +109,7 @@ class JobSpec:
             duration_s=None if duration is None else float(duration),  # type: ignore[arg-type]
             params={str(k): _param(v) for k, v in params.items()},  # type: ignore[arg-type]
             upload=dict(upload) if isinstance(upload := data.get("upload"), Mapping) else None,
+            plots=data.get("plots") is True,
         )
 
     def fingerprint(self) -> str:

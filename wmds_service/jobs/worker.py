@@ -224,6 +224,7 @@ def run_job(
                 "sample_every": int(config.get("sample_every", 20)),
                 "seed": int(config.get("seed", 0)),
                 "allow_tire_paths": True,  # the service checked the spec (see submit)
+                "plots": spec.plots,
             }
             if spec.upload is not None:
                 from wmds_service.runner import run_upload_to_directory

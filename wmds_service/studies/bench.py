@@ -283,7 +283,8 @@ def run_bench(
     from wmds_service.control.layout import D
     from wmds_service.control.params import get_setup
     from wmds_service.metrics import compute_metrics
-    from wmds_service.outputs import write_mcap, write_plots
+    from wmds_service.outputs import write_mcap
+    from wmds_service.plots import write_plots
     from wmds_service.runner import job_reference, prepare_job
     from wmds_service.simulation import build_loop, reference_array, sensor_noise, simulate
 

@@ -104,7 +104,7 @@ def run_one(job: SweepJob) -> dict[str, Any]:
         out = Path(job.out_dir)
         out.mkdir(parents=True, exist_ok=True)
         if job.plots:
-            from wmds_service.outputs import write_plots
+            from wmds_service.plots import write_plots
 
             write_plots(result, out)
         write_metrics(metrics, out)

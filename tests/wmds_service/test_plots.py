@@ -1,0 +1,80 @@
+"""The plots drawn in a child process (wmds_service/plots.py ``PlotProcess``, what ``wmds run``
+uses) against the same plots drawn in this process, and the child's failures."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmds_service.control.params import SETUPS
+from wmds_service.plots import PlotError, PlotProcess, plot_data, write_plots
+from wmds_service.runner import prepare_job, write_artifacts
+from wmds_service.scenarios.paper import build_reference
+from wmds_service.simulation import SimulationResult, simulate
+
+NAMES = ["error_cdf.png", "perception.png", "timeseries.png", "workspace.png"]
+
+
+@pytest.fixture(scope="module")
+def result() -> SimulationResult:
+    """1 s accelerating on a 30 m arc with tilt coordination on (every plot non-trivial)."""
+    job = prepare_job("horizontal8", "dynCLC", params={"tilt.enabled": 1})
+    ref = build_reference(
+        name="accel-arc", description="2 m/s^2 on a 30 m arc", dt_s=0.001, duration_s=1.0,
+        v0_m_s=8.0, accel_knots=[(0.05, 0.3, 2.0)],
+        curvature=lambda s: (np.full_like(s, 1.0 / 30.0), np.zeros_like(s)))
+    return simulate(ref, SETUPS["dynCLC"], job.plant, job.control)
+
+
+def test_the_child_draws_the_same_pngs_as_this_process(result: SimulationResult,
+                                                       tmp_path: Path) -> None:
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    write_plots(result, here)
+    plotter = PlotProcess()
+    plotter.submit(plot_data(result), there)
+    paths = plotter.result()
+    assert sorted(p.name for p in paths) == NAMES
+    for name in NAMES:  # Agg is deterministic: byte for byte the same file
+        assert (there / name).read_bytes() == (here / name).read_bytes(), name
+
+
+def test_write_artifacts_with_a_plotter(result: SimulationResult, tmp_path: Path) -> None:
+    write_artifacts(result, {"finite": True}, tmp_path, mcap=True, plotter=PlotProcess())
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [*NAMES, "metrics.json", "run.mcap"]), "every artifact, no temporary file"
+
+
+def test_a_plotter_not_needed_is_closed(result: SimulationResult, tmp_path: Path) -> None:
+    plotter = PlotProcess()
+    write_artifacts(result, {"finite": True}, tmp_path, mcap=False, plots=False,
+                    plotter=plotter)
+    assert not plotter._proc.is_alive()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json"]
+
+
+def test_a_drawing_error_is_raised_with_the_childs_traceback(result: SimulationResult,
+                                                             tmp_path: Path) -> None:
+    bad = dataclasses.replace(plot_data(result), path_x=np.empty(0))  # x and y differ
+    plotter = PlotProcess()
+    plotter.submit(bad, tmp_path)
+    with pytest.raises(PlotError, match="ValueError: x and y must have same first"):
+        plotter.result()
+    assert not list(tmp_path.glob("workspace.png")), "no plot of the bad data"
+
+
+def test_a_killed_child_is_an_error_naming_its_exit(result: SimulationResult,
+                                                    tmp_path: Path) -> None:
+    plotter = PlotProcess()
+    assert plotter._proc.pid is not None
+    os.kill(plotter._proc.pid, signal.SIGKILL)
+    plotter._proc.join()
+    with pytest.raises(PlotError, match=f"exit code {-signal.SIGKILL}"):
+        plotter.submit(plot_data(result), tmp_path)
+        plotter.result()

@@ -1,0 +1,266 @@
+"""The PNG plots of a run: error CDFs (paper Fig. 11/12), reference vs simulated (Fig. 9/10),
+the hall-floor path, perceived vehicle vs perceived simulator (``perception.png``).
+
+Two steps, so the drawing can run in another process: :func:`plot_data` takes what the
+plots show out of a :class:`~wmds_service.simulation.SimulationResult` (numpy only, a few
+MB), :func:`draw_plots` draws it with matplotlib. :class:`PlotProcess` is a child that
+imports matplotlib while its parent simulates and draws while the parent writes the MCAP:
+on two cores the plots then cost the run little wall time (``wmds run``).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from wmds_service.simulation import SimulationResult
+
+# Importing this module is light (numpy only): ``wmds run`` forks its PlotProcess before the
+# simulation stack (numba, the kernels) is imported.
+
+PLOT_POINTS = 5000  # samples per line of perception.png
+DPI = 90
+
+FloatArray = NDArray[np.floating]
+
+
+@dataclass(frozen=True, slots=True)
+class PerceptionTrace:
+    """One channel of ``perception.png``, every k-th sample."""
+
+    name: str
+    unit: str
+    vehicle: FloatArray
+    simulator: FloatArray
+    threshold: float
+    false_cue: NDArray[np.bool_]  # per plotted sample: any false cue in its block
+
+
+@dataclass(frozen=True, slots=True)
+class PlotData:
+    """What the plots show, as plain arrays (picklable: it goes to :class:`PlotProcess`)."""
+
+    title: str  # "<scenario> / <setup>"
+    t_s: FloatArray
+    reference: tuple[FloatArray, FloatArray, FloatArray]  # ax, ay, yaw acceleration
+    simulated: tuple[FloatArray, FloatArray, FloatArray]  # what the driver gets
+    path_x: FloatArray
+    path_y: FloatArray
+    perception_t_s: FloatArray
+    perception: tuple[PerceptionTrace, ...]
+
+
+def plot_data(result: SimulationResult) -> PlotData:
+    """The arrays of every plot of ``result`` (the perceived signals computed here)."""
+    from plant.layout import X
+    from wmds_service.perception import (
+        CHANNEL_UNITS,
+        CHANNELS,
+        false_cue_mask,
+        load_perception_params,
+        perceived_signals,
+    )
+
+    ref = result.reference
+    n = result.n_steps
+    params = load_perception_params()
+    sig = perceived_signals(result, params)
+    # every k-th sample (the perceived signals are low-passed: 5000 points show them), and a
+    # false cue marked where any sample of a block has one (short ones stay visible)
+    k = max(1, n // PLOT_POINTS)
+    starts = np.arange(0, n, k)
+    traces = []
+    for ch in CHANNELS:
+        veh, sim = sig[ch]
+        th = params.threshold.of(ch)
+        traces.append(PerceptionTrace(
+            name=ch, unit=CHANNEL_UNITS[ch].replace("^2", "²"), vehicle=veh[::k],
+            simulator=sim[::k], threshold=th,
+            false_cue=np.maximum.reduceat(false_cue_mask(veh, sim, th), starts)))
+    return PlotData(
+        title=f"{ref.name} / {result.setup.name}",
+        t_s=result.t_s,
+        reference=(ref.ax_m_s2[:n], ref.ay_m_s2[:n], ref.yaw_acc_rad_s2[:n]),
+        simulated=result.perceived(),
+        path_x=result.states[:, X.POS_X],
+        path_y=result.states[:, X.POS_Y],
+        perception_t_s=result.t_s[::k],
+        perception=tuple(traces),
+    )
+
+
+def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
+    """Draw every plot of ``result`` into ``out_dir`` (in this process)."""
+    return draw_plots(plot_data(result), out_dir)
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_plots(data: PlotData, out_dir: Path) -> list[Path]:
+    """``error_cdf.png``, ``timeseries.png``, ``workspace.png``, ``perception.png``.
+
+    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
+    before the figure is drawn: a third of the plotting time)."""
+    plt = _pyplot()
+    labels = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
+    pairs = tuple(zip(data.reference, data.simulated, labels, strict=True))
+    paths = []
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for a, (r, s, (name, unit)) in zip(axes, pairs, strict=True):
+        e = np.sort(np.abs(r - s))
+        a.plot(e, np.linspace(0, 100, e.shape[0]))
+        a.set_xlabel(f"|Δ{name}| [{unit}]")
+        a.set_ylabel("CDF [%]")
+        a.grid(True)
+    fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
+    paths.append(_save(plt, fig, out_dir / "error_cdf.png"))
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for a, (r, s, (name, unit)) in zip(axes, pairs, strict=True):
+        a.plot(data.t_s, r, label="reference")
+        a.plot(data.t_s, s, label="simulated", alpha=0.8)
+        a.set_ylabel(f"{name} [{unit}]")
+        a.grid(True)
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(data.title)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
+    paths.append(_save(plt, fig, out_dir / "timeseries.png"))
+    fig, a = plt.subplots(figsize=(5.5, 5.5))
+    a.plot(data.path_x, data.path_y, label="WMDS CG")
+    a.plot(data.path_x[0], data.path_y[0], "ko", label="start")
+    a.set_aspect("equal", adjustable="datalim")
+    a.set_xlabel("x [m]")
+    a.set_ylabel("y [m]")
+    a.grid(True)
+    a.legend()
+    a.set_title(f"hall floor: {data.title}")
+    fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
+    paths.append(_save(plt, fig, out_dir / "workspace.png"))
+    paths.append(_perception_plot(plt, data, out_dir / "perception.png"))
+    return paths
+
+
+def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
+    """Perceived vehicle vs perceived simulator per channel (``perception.py``), the
+    detection threshold as a band and the false cues shaded."""
+    t = data.perception_t_s
+    fig, axes = plt.subplots(len(data.perception), 1, figsize=(10, 10), sharex=True)
+    for a, tr in zip(axes, data.perception, strict=True):
+        th = tr.threshold
+        a.axhspan(-th, th, color="0.85", label="below threshold")
+        a.plot(t, tr.vehicle, label="perceived vehicle")
+        a.plot(t, tr.simulator, label="perceived simulator", alpha=0.8)
+        lo = min(float(tr.vehicle.min()), float(tr.simulator.min()), -th)
+        hi = max(float(tr.vehicle.max()), float(tr.simulator.max()), th)
+        a.fill_between(t, lo, hi, where=tr.false_cue, color="tab:red", alpha=0.15,
+                       linewidth=0, label="false cue")
+        a.set_ylabel(f"{tr.name} [{tr.unit}]")
+        a.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=4)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"{data.title}: perceived motion "
+                 "(otoliths fx, fy; canals roll, pitch, yaw rate)")
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
+    return _save(plt, fig, path)
+
+
+def _save(plt: Any, fig: Any, path: Path) -> Path:
+    from wmds_service.outputs import atomic_write
+
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+class PlotError(RuntimeError):
+    """The plot process failed or ended without drawing (the message says which)."""
+
+
+def _plot_server(conn: Any) -> None:
+    """The child's side: import matplotlib and load the fonts (a small figure drawn), then
+    draw the one :class:`PlotData` the parent sends; reply ``("ok", paths)`` or
+    ``("error", traceback)``. End of file (the parent gone or done without plots) ends it."""
+    import io
+
+    plt = _pyplot()
+    fig, a = plt.subplots(figsize=(1, 1))
+    a.set_xlabel("x")
+    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    plt.close(fig)
+    try:
+        data, out_dir = conn.recv()
+    except EOFError:
+        return
+    try:
+        paths = draw_plots(data, Path(out_dir))
+    except Exception:  # noqa: BLE001  (reported to the parent, which raises it)
+        conn.send(("error", traceback.format_exc()))
+        return
+    conn.send(("ok", [str(p) for p in paths]))
+
+
+class PlotProcess:
+    """A child process that draws one run's plots.
+
+    Start it before the simulation (it imports matplotlib meanwhile, on the other core),
+    :meth:`submit` the run's :class:`PlotData`, write the MCAP, then :meth:`result`. Started
+    with ``fork`` while the parent is still light (call it before the heavy imports; the
+    parent must have no threads then). A child that dies or fails raises :class:`PlotError`
+    from :meth:`result`, with its traceback.
+    """
+
+    def __init__(self) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=_plot_server, args=(child,), daemon=True,
+                                 name="wmds-plots")
+        self._proc.start()
+        child.close()
+
+    def submit(self, data: PlotData, out_dir: Path) -> None:
+        """Send the data to draw into ``out_dir`` (a child that is gone: :class:`PlotError`)."""
+        try:
+            self._conn.send((data, str(out_dir)))
+        except OSError:  # a broken pipe: the child died before the data came
+            self._proc.join()
+            raise PlotError(f"the plot process ended before drawing (exit code "
+                            f"{self._proc.exitcode})") from None
+
+    def result(self) -> list[Path]:
+        """Wait for the plots; their paths."""
+        try:
+            status, value = self._conn.recv()
+        except EOFError:
+            self._proc.join()
+            raise PlotError(f"the plot process ended without drawing (exit code "
+                            f"{self._proc.exitcode})") from None
+        finally:
+            self._conn.close()
+        self._proc.join()
+        if status != "ok":
+            raise PlotError(f"drawing the plots failed:\n{value}")
+        return [Path(p) for p in value]
+
+    def close(self) -> None:
+        """End the child without plots (nothing was submitted, or the run failed)."""
+        self._conn.close()
+        self._proc.join(timeout=5)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
