@@ -92,7 +92,7 @@ def test_submit_stream_artifacts_on_cluster(server, cluster, h: SimpleNamespace)
     assert frames[-1]["t"] == pytest.approx(2.0, abs=0.05)
 
     listing = {a["name"]: a for a in http.get(f"/v1/jobs/{job_id}/artifacts").json()["artifacts"]}
-    assert {"run.mcap", "metrics.json"} <= set(listing)
+    assert set(listing) == {"run.mcap", "metrics.json"}  # no plots unless asked
     for name, info in listing.items():
         body = http.get(f"/v1/jobs/{job_id}/artifacts/{name}").content
         assert len(body) == info["size_bytes"]
@@ -113,6 +113,20 @@ def test_submit_stream_artifacts_on_cluster(server, cluster, h: SimpleNamespace)
     # the recorded frames replay after the end, the same as streamed live
     replayed, rend = asyncio.run(asyncio.wait_for(read_stream(url), 60))
     assert [f["seq"] for f in replayed] == seqs and rend["frames"] == len(seqs)
+
+
+def test_plots_come_back_when_asked(server, cluster, h: SimpleNamespace) -> None:  # type: ignore[no-untyped-def]
+    http = httpx.Client(base_url=server.url, timeout=10)
+    job_id = http.post("/v1/jobs", json={**SHORT, "duration_s": 0.5, "plots": True}).json()["id"]
+    job = h.wait_status(http, job_id, timeout_s=120)
+    assert job["status"] == "succeeded", (job, server.log(), cluster.log())
+    listing = {a["name"]: a for a in http.get(f"/v1/jobs/{job_id}/artifacts").json()["artifacts"]}
+    plots = {"error_cdf.png", "timeseries.png", "workspace.png", "perception.png"}
+    assert set(listing) == {"run.mcap", "metrics.json"} | plots
+    for name in plots:
+        body = http.get(f"/v1/jobs/{job_id}/artifacts/{name}").content
+        assert body[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert hashlib.sha256(body).hexdigest() == listing[name]["sha256"], name
 
 
 def test_same_metrics_as_local_run(server, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -180,7 +180,7 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
         try:
             metrics = run_to_directory(job.scenario, job.setup, work, duration_s=job.duration_s,
                                        params=dict(job.params) or None, on_sample=on_sample,
-                                       sample_every=int(sample_every))
+                                       sample_every=int(sample_every), plots=job.plots)
             summary = summarize(metrics)
             flush()
         except _Cancelled:
