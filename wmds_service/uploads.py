@@ -1,8 +1,9 @@
 """Uploaded files: trajectories, zipped SUMO scenarios and ``.tir`` tire files, stored by
 content.
 
-Layout: ``<root>/<sha256>/`` holds ``meta.json`` (what was found) and either ``file<.ext>``
-(a trajectory or tire file) or ``scenario/`` (the unpacked zip). The id is the SHA-256 of the
+Layout: ``<root>/<sha256>/`` holds ``meta.json`` (what was found), ``file<.ext>`` (the uploaded
+bytes) and for a zip ``scenario/`` (unpacked; the zip is kept so that a job on a Dask worker can
+take the upload along, :mod:`wmds_service.scaleout.remote_job`). The id is the SHA-256 of the
 uploaded bytes: the same bytes uploaded twice are stored once. An upload is received into a
 temporary sibling folder (``<root>/.incoming-*``), checked there and renamed into place only
 when every check passed, so a failing upload leaves no files behind.
@@ -87,7 +88,7 @@ class Upload:
 
     @property
     def file(self) -> Path:
-        """The stored file of a trajectory or tire upload."""
+        """The uploaded file as it came (a trajectory, a tire file, a scenario zip)."""
         return self.folder / f"file{Path(self.filename).suffix.lower()}"
 
     @property
@@ -241,7 +242,6 @@ def _inspect(kind: str, folder: Path, stored: Path, max_members: int,
         return {"fittyp": int(params.FITTYP), "version": str(params.version)}
     configs = unpack_scenario(stored, folder / "scenario", max_members=max_members,
                               max_bytes=max_bytes)
-    stored.unlink()
     return {"configs": configs}
 
 

@@ -129,6 +129,58 @@ def test_plots_come_back_when_asked(server, cluster, h: SimpleNamespace) -> None
         assert hashlib.sha256(body).hexdigest() == listing[name]["sha256"], name
 
 
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def _upload(http: httpx.Client, name: str, data: bytes) -> str:
+    r = http.post("/v1/uploads", files={"file": (name, data)})
+    assert r.status_code in (200, 201), r.text
+    return str(r.json()["id"])
+
+
+def test_upload_jobs_run_on_the_cluster(server, cluster, tmp_path: Path,  # type: ignore[no-untyped-def]
+                                        h: SimpleNamespace) -> None:
+    """A trajectory on an uploaded tire: the API sends both uploads with the task (the
+    workers see no file of the API); the metrics equal a local run of the same files."""
+    from wmds_service.runner import run_to_directory, run_upload_to_directory
+    from wmds_service.uploads import UploadStore
+
+    rows = ["t_s,x_m,y_m,yaw_rad,speed_m_s"]
+    rows += [f"{0.1 * k:.1f},{0.8 * k:.2f},0,0,8" for k in range(31)]
+    csv = "\n".join(rows).encode()
+    tir = (DATA / "MagicFormula61_Parameters.tir").read_bytes()
+    http = httpx.Client(base_url=server.url, timeout=30)
+    drive, tire = _upload(http, "drive.csv", csv), _upload(http, "mf61.tir", tir)
+    body = {"trajectory": {"upload": drive}, "tire": {"upload": tire}, "setup": "dynCLC",
+            "duration_s": 2.0}
+    job = h.wait_status(http, http.post("/v1/jobs", json=body).json()["id"], timeout_s=240)
+    assert job["status"] == "succeeded", (job, server.log(), cluster.log())
+    remote = http.get(f"/v1/jobs/{job['id']}/metrics").json()
+    assert remote["overrides"]["tire.file"].endswith("file.tir")
+
+    store = UploadStore(tmp_path / "uploads")
+    store.put("drive.csv", [csv])
+    store.put("mf61.tir", [tir])
+    local = run_upload_to_directory(
+        {"kind": "trajectory", "id": drive}, store, "dynCLC", tmp_path / "out", duration_s=2.0,
+        params={"tire.file": str(store.tire(tire))}, allow_tire_paths=True, plots=False)
+    assert remote["errors"] == local["errors"] and remote["workspace"] == local["workspace"]
+
+    # a library scenario on the uploaded tire alone
+    body = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 1.0,
+            "tire": {"upload": tire}}
+    job = h.wait_status(http, http.post("/v1/jobs", json=body).json()["id"], timeout_s=240)
+    assert job["status"] == "succeeded", (job, server.log(), cluster.log())
+    remote = http.get(f"/v1/jobs/{job['id']}/metrics").json()
+    local = run_to_directory("horizontal8", "dynCLC", tmp_path / "lib", duration_s=1.0,
+                             params={"tire.file": str(store.tire(tire))},
+                             allow_tire_paths=True, plots=False)
+    assert remote["errors"] == local["errors"]
+    for i in range(2):  # nothing of the uploads stays on the workers
+        wdir = cluster.base / f"worker{i}"
+        assert not [p for p in wdir.rglob("*") if p.name in ("file.csv", "file.tir")]
+
+
 def test_same_metrics_as_local_run(server, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
     from wmds_service.jobs.worker import summarize
     from wmds_service.runner import run_to_directory

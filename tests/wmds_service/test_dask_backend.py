@@ -161,3 +161,57 @@ def test_cancelled_before_claim_is_refused(tmp_path: Path) -> None:
     asyncio.run(executor.serve_worker(job_id, "secret", worker))
     assert worker.closed is not None and worker.closed[0] == CLOSE_ALREADY_CLAIMED
     assert store.get(job_id).status is JobStatus.CANCELLED  # type: ignore[union-attr]
+
+
+# -- the uploads a remote job takes along ---------------------------------------------------
+
+
+def test_a_sumo_zip_and_a_tire_travel_and_keep_their_ids(tmp_path: Path) -> None:
+    import io
+    import zipfile
+
+    from wmds_service.scaleout.remote_job import local_params, store_uploads, upload_files
+    from wmds_service.scenarios.sumo_generate import generate_scenario
+    from wmds_service.uploads import UploadStore
+
+    scn = generate_scenario(tmp_path / "gen", network="grid", size=3, seed=5, end_s=40.0,
+                            period_s=4.0, tls="all")
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        for path in (scn.config, scn.net, scn.routes):
+            zf.write(path, f"city/{path.name}")
+    api = UploadStore(tmp_path / "api")
+    zipped, _ = api.put("city.zip", [buf.getvalue()])
+    tire, _ = api.put("mf61.tir", [(Path(__file__).parents[1] / "data" /
+                                    "MagicFormula61_Parameters.tir").read_bytes()])
+    spec = JobSpec(scenario=f"upload:sumo:{zipped.id}", setup="dynCLC",
+                   params={"tire.file": str(api.tire(tire.id))},
+                   upload={"kind": "sumo", "id": zipped.id, "config": "city/" + scn.config.name,
+                           "ego": "veh0", "begin_s": None, "end_s": None})
+    files = upload_files(spec, api)
+    assert set(files) == {zipped.id, tire.id}
+    assert files[zipped.id] == ("city.zip", buf.getvalue())
+
+    worker = store_uploads(files, tmp_path / "worker")
+    config = worker.sumo_config(zipped.id, "city/" + scn.config.name)
+    assert config.read_bytes() == scn.config.read_bytes()
+    params = local_params(spec, files, worker)
+    assert params["tire.file"] == str(worker.tire(tire.id))  # the worker's copy, same bytes
+    assert Path(params["tire.file"]).read_bytes() == api.tire(tire.id).read_bytes()
+
+    other = io.BytesIO()  # a valid zip, other bytes than the id says
+    with zipfile.ZipFile(other, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in (scn.config, scn.net, scn.routes):
+            zf.write(path, f"city/{path.name}")
+    damaged = {zipped.id: ("city.zip", other.getvalue())}
+    with pytest.raises(RuntimeError, match=f"upload {zipped.id} .* damaged"):
+        store_uploads(damaged, tmp_path / "worker2")
+
+
+def test_a_library_job_takes_no_files(tmp_path: Path) -> None:
+    from wmds_service.scaleout.remote_job import upload_files
+    from wmds_service.uploads import UploadStore
+
+    spec = JobSpec(scenario="horizontal8", setup="dynCLC",
+                   params={"tire.file": "MagicFormula61_Parameters.tir"})
+    assert upload_files(spec, UploadStore(tmp_path / "up")) == {}

@@ -47,7 +47,8 @@ from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
 from wmds_service.jobs.worker import PART_SUFFIX, STREAM_FILE
-from wmds_service.scaleout.remote_job import CLOSE_ALREADY_CLAIMED, run_remote_job
+from wmds_service.scaleout.remote_job import CLOSE_ALREADY_CLAIMED, run_remote_job, upload_files
+from wmds_service.uploads import UploadNotFound, UploadStore
 
 log = logging.getLogger(__name__)
 
@@ -267,9 +268,17 @@ class DaskJobExecutor:
         (job_dir / "job.json").write_text(json.dumps(
             {"id": job.id, "spec": job.spec.to_dict(), "sample_every": self.sample_every,
              "dask_scheduler": self.scheduler}, indent=2))
+        try:
+            files = upload_files(job.spec, UploadStore(self.jobs_dir.parent / "uploads"))
+        except (OSError, UploadNotFound) as exc:  # the upload vanished since the submit
+            failed = self.store.transition(job.id, JobStatus.QUEUED, JobStatus.FAILED,
+                                           error=f"the job's upload is gone: {exc}")
+            if failed is not None:
+                self.hub.close(job.id, self._end_message(failed))
+            return
         remote.future = self._client.submit(
             run_remote_job, job.id, job.spec.to_dict(), self.sample_every, self.callback_url,
-            remote.token, key=f"wmds-job-{job.id}", pure=False, retries=0)
+            remote.token, files, key=f"wmds-job-{job.id}", pure=False, retries=0)
         self._remote[job.id] = remote
         self._watchers[job.id] = asyncio.create_task(self._watch(remote),
                                                      name=f"wmds-dask-job-{job.id}")

@@ -17,6 +17,12 @@ API -> worker
     started before (its first worker died and the scheduler re-ran the task) or is no longer
     queued: the task then returns without running, so a job never runs twice.
 
+Upload jobs (a trajectory, a SUMO scenario zip, the mining of one, an uploaded tire): the API
+sends the stored uploads the job needs (:func:`upload_files`: id -> original name and bytes) as
+an argument of the task; the worker stores them again in an upload store of its own
+(:func:`store_uploads`, the same checks as at the API; content-addressed, so each gets the id
+it had) and runs the job from there.
+
 The run happens in the worker process itself (warm: imports and kernels loaded by the
 preload), so a crash takes that worker down; its nanny restarts it and the API fails the job
 when the connection drops.
@@ -33,9 +39,13 @@ import time
 import traceback
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import msgpack  # type: ignore[import-untyped]
+
+if TYPE_CHECKING:
+    from wmds_service.jobs.models import JobSpec
+    from wmds_service.uploads import UploadStore
 
 WORKER_PATH = "/internal/v1/jobs/{job_id}/worker"
 CLOSE_ALREADY_CLAIMED = 4409
@@ -75,9 +85,56 @@ def _pack(message: Mapping[str, Any]) -> bytes:
     return msgpack.packb(message, use_bin_type=True)
 
 
+TIRE_FILE_KEY = "tire.file"
+UploadFiles = dict[str, tuple[str, bytes]]  # upload id -> (original file name, content)
+
+
+def upload_files(spec: JobSpec, store: UploadStore) -> UploadFiles:
+    """The stored uploads a job needs, by id: its trajectory or SUMO zip (``spec.upload``)
+    and an uploaded tire (a ``tire.file`` parameter inside ``store``). Empty for a library
+    job with a shipped tire."""
+    ids = []
+    if spec.upload is not None and "id" in spec.upload:
+        ids.append(str(spec.upload["id"]))
+    tire = spec.params.get(TIRE_FILE_KEY)
+    if isinstance(tire, str):
+        path = Path(tire).resolve()
+        if path.is_relative_to(store.root):
+            ids.append(path.relative_to(store.root).parts[0])
+    out: UploadFiles = {}
+    for upload_id in ids:
+        up = store.get(upload_id)
+        out[upload_id] = (up.filename, up.file.read_bytes())
+    return out
+
+
+def store_uploads(files: UploadFiles, root: Path) -> UploadStore:
+    """Store ``files`` in a new upload store under ``root`` (checked as at the API); each
+    must come out with the id it was sent under (its sha256)."""
+    from wmds_service.uploads import UploadStore
+
+    store = UploadStore(root)
+    for upload_id, (filename, data) in files.items():
+        up, _new = store.put(filename, [data])
+        if up.id != upload_id:
+            raise RuntimeError(f"upload {upload_id} ('{filename}') arrived with sha256 "
+                               f"{up.id}: damaged on the way")
+    return store
+
+
+def local_params(spec: JobSpec, files: UploadFiles, store: UploadStore) -> dict[str, Any]:
+    """The job's parameters with an uploaded tire's ``tire.file`` pointing into ``store``."""
+    params: dict[str, Any] = dict(spec.params)
+    tire = params.get(TIRE_FILE_KEY)
+    if isinstance(tire, str) and Path(tire).parent.name in files:
+        params[TIRE_FILE_KEY] = str(store.tire(Path(tire).parent.name))
+    return params
+
+
 def run_remote_job(job_id: str, spec: Mapping[str, Any], sample_every: int, api_url: str,
-                   token: str) -> dict[str, Any]:
-    """Run one service job on this Dask worker and report it to the API at ``api_url``.
+                   token: str, files: UploadFiles | None = None) -> dict[str, Any]:
+    """Run one service job on this Dask worker and report it to the API at ``api_url``
+    (``files``: the uploads it needs, :func:`upload_files`).
 
     Returns
     -------
@@ -113,16 +170,16 @@ def run_remote_job(job_id: str, spec: Mapping[str, Any], sample_every: int, api_
             return {"status": "refused", "reason": reason}
         if not isinstance(reply, dict) or reply.get("type") != "go":
             return {"status": "refused", "reason": f"unexpected reply {reply!r}"}
-        return _run(ws, spec, sample_every)
+        return _run(ws, spec, sample_every, files or {})
 
 
-def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
+def _run(ws: Any, spec: Mapping[str, Any], sample_every: int, files: UploadFiles
+         ) -> dict[str, Any]:
     from websockets.exceptions import ConnectionClosed
 
     from wmds_service.errors import InputError
     from wmds_service.jobs.models import JobSpec
     from wmds_service.jobs.worker import plain_frame, sha256_file, summarize
-    from wmds_service.runner import run_to_directory
 
     cancel = threading.Event()
     acked = threading.Event()
@@ -175,12 +232,11 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
             flush()
 
     job = JobSpec.from_dict(spec)
-    work = Path(tempfile.mkdtemp(prefix="wmds-job-"))
+    root = Path(tempfile.mkdtemp(prefix="wmds-job-"))
+    work = root / "work"
     try:
         try:
-            metrics = run_to_directory(job.scenario, job.setup, work, duration_s=job.duration_s,
-                                       params=dict(job.params) or None, on_sample=on_sample,
-                                       sample_every=int(sample_every), plots=job.plots)
+            metrics = _run_spec(job, files, root, work, on_sample, int(sample_every))
             summary = summarize(metrics)
             flush()
         except _Cancelled:
@@ -205,4 +261,24 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int) -> dict[str, Any]:
         return {"status": "reported"}
     finally:
         ended.set()
-        shutil.rmtree(work, ignore_errors=True)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _run_spec(job: JobSpec, files: UploadFiles, root: Path, work: Path,
+              on_sample: Any, sample_every: int) -> Mapping[str, Any]:
+    """Run ``job`` into ``work``: a library scenario, or an upload job from the uploads in
+    ``files`` stored under ``root``."""
+    from wmds_service.runner import run_to_directory, run_upload_to_directory
+
+    options: dict[str, Any] = {"duration_s": job.duration_s, "on_sample": on_sample,
+                               "sample_every": sample_every, "plots": job.plots}
+    if not files:
+        return run_to_directory(job.scenario, job.setup, work, params=dict(job.params) or None,
+                                **options)
+    store = store_uploads(files, root / "uploads")
+    params = local_params(job, files, store) or None
+    if job.upload is not None and "kind" in job.upload:
+        return run_upload_to_directory(job.upload, store, job.setup, work, params=params,
+                                       allow_tire_paths=True, **options)
+    return run_to_directory(job.scenario, job.setup, work, params=params,
+                            allow_tire_paths=True, **options)
