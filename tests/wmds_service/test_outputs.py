@@ -17,12 +17,9 @@ from mcap.reader import make_reader
 
 from plant.layout import X, Y
 from wmds_service.control.layout import D
-from wmds_service.control.params import SETUPS
 from wmds_service.outputs import write_mcap, write_metrics
 from wmds_service.plots import write_plots
-from wmds_service.runner import prepare_job
-from wmds_service.scenarios.paper import build_reference
-from wmds_service.simulation import SimulationResult, simulate
+from wmds_service.simulation import SimulationResult
 
 REPO = Path(__file__).resolve().parents[2]
 G = 9.80665  # m/s^2, standard gravity (CGPM 1901)
@@ -30,15 +27,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def result() -> SimulationResult:
-    """1 s accelerating (2 m/s^2) on a 30 m arc with tilt coordination on, so that both
-    tilt channels (pitch renders ax, roll renders ay) are far from zero."""
-    job = prepare_job("horizontal8", "dynCLC", params={"tilt.enabled": 1})
-    ref = build_reference(
-        name="accel-arc", description="2 m/s^2 on a 30 m arc", dt_s=0.001, duration_s=1.0,
-        v0_m_s=8.0, accel_knots=[(0.05, 0.3, 2.0)],
-        curvature=lambda s: (np.full_like(s, 1.0 / 30.0), np.zeros_like(s)))
-    return simulate(ref, SETUPS["dynCLC"], job.plant, job.control)
+def result(accel_arc_result: SimulationResult) -> SimulationResult:
+    return accel_arc_result  # conftest: 1 s accelerating on an arc, tilt coordination on
 
 
 def _read(path: Path) -> dict[str, dict]:

@@ -11,24 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmds_service.control.params import SETUPS
 from wmds_service.plots import PlotError, PlotProcess, plot_data, write_plots
-from wmds_service.runner import prepare_job, write_artifacts
-from wmds_service.scenarios.paper import build_reference
-from wmds_service.simulation import SimulationResult, simulate
+from wmds_service.runner import write_artifacts
+from wmds_service.simulation import SimulationResult
 
 NAMES = ["error_cdf.png", "perception.png", "timeseries.png", "workspace.png"]
 
 
 @pytest.fixture(scope="module")
-def result() -> SimulationResult:
-    """1 s accelerating on a 30 m arc with tilt coordination on (every plot non-trivial)."""
-    job = prepare_job("horizontal8", "dynCLC", params={"tilt.enabled": 1})
-    ref = build_reference(
-        name="accel-arc", description="2 m/s^2 on a 30 m arc", dt_s=0.001, duration_s=1.0,
-        v0_m_s=8.0, accel_knots=[(0.05, 0.3, 2.0)],
-        curvature=lambda s: (np.full_like(s, 1.0 / 30.0), np.zeros_like(s)))
-    return simulate(ref, SETUPS["dynCLC"], job.plant, job.control)
+def result(accel_arc_result: SimulationResult) -> SimulationResult:
+    return accel_arc_result  # conftest: 1 s accelerating on an arc, tilt coordination on
 
 
 def test_the_child_draws_the_same_pngs_as_this_process(result: SimulationResult,
