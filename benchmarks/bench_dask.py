@@ -158,7 +158,8 @@ def _service(env_extra: dict[str, str], n_jobs: int, duration: float, base: Path
             for job_id in list(pending):
                 status = http.get(f"/v1/jobs/{job_id}").json()["status"]
                 if status in ("failed", "cancelled"):
-                    raise RuntimeError(http.get(f"/v1/jobs/{job_id}").text)
+                    raise RuntimeError(http.get(f"/v1/jobs/{job_id}").text + "\nserver log:\n"
+                                       + (base / "server.log").read_text()[-4000:])
                 if status == "succeeded":
                     pending.discard(job_id)
             time.sleep(0.02)

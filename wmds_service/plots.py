@@ -57,6 +57,12 @@ class PlotData:
     perception: tuple[PerceptionTrace, ...]
 
 
+def _plotted(values: FloatArray) -> FloatArray:
+    """An array as the plots take it: float32 (7 significant digits, far finer than a pixel;
+    half the bytes that go to the plot process)."""
+    return np.asarray(values, dtype=np.float32)
+
+
 def plot_data(result: SimulationResult) -> PlotData:
     """The arrays of every plot of ``result`` (the perceived signals computed here)."""
     from plant.layout import X
@@ -86,9 +92,10 @@ def plot_data(result: SimulationResult) -> PlotData:
             false_cue=np.maximum.reduceat(false_cue_mask(veh, sim, th), starts)))
     return PlotData(
         title=f"{ref.name} / {result.setup.name}",
-        t_s=result.t_s,
-        reference=(ref.ax_m_s2[:n], ref.ay_m_s2[:n], ref.yaw_acc_rad_s2[:n]),
-        simulated=result.perceived(),
+        t_s=_plotted(result.t_s),
+        reference=(_plotted(ref.ax_m_s2[:n]), _plotted(ref.ay_m_s2[:n]),
+                   _plotted(ref.yaw_acc_rad_s2[:n])),
+        simulated=tuple(_plotted(a) for a in result.perceived()),  # type: ignore[arg-type]
         path_x=result.states[:, X.POS_X],
         path_y=result.states[:, X.POS_Y],
         perception_t_s=result.t_s[::k],
