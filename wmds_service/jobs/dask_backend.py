@@ -42,7 +42,7 @@ from typing import IO, Any, Protocol
 
 import msgpack  # type: ignore[import-untyped]
 
-from wmds_service.jobs.executor import RESTARTED, STOPPED, EndMessage
+from wmds_service.jobs.dispatch import STOPPED, EndMessage, JobDispatcher
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
@@ -128,7 +128,7 @@ class _ArtifactWriter:
         self.part.unlink(missing_ok=True)
 
 
-class DaskJobExecutor:
+class DaskJobExecutor(JobDispatcher):
     """Runs queued jobs as tasks of a Dask cluster; same interface as
     :class:`wmds_service.jobs.executor.JobExecutor` plus :meth:`serve_worker`.
 
@@ -151,22 +151,13 @@ class DaskJobExecutor:
     def __init__(self, store: JobStore, hub: StreamHub, jobs_dir: Path,
                  end_message: EndMessage, *, scheduler: str, callback_url: str,
                  max_workers: int, job_timeout_s: float, sample_every: int = 20) -> None:
-        if max_workers < 1:
-            raise ValueError("max_workers must be at least 1")
-        self.store = store
-        self.hub = hub
-        self.jobs_dir = jobs_dir
+        super().__init__(store, hub, jobs_dir, end_message, max_workers=max_workers,
+                         job_timeout_s=job_timeout_s, sample_every=sample_every)
         self.scheduler = scheduler
         self.callback_url = callback_url.rstrip("/")
-        self.max_workers = max_workers
-        self.job_timeout_s = job_timeout_s
-        self.sample_every = sample_every
-        self._end_message = end_message
         self._remote: dict[str, _Remote] = {}
         self._watchers: dict[str, asyncio.Task[None]] = {}
         self._client: Any = None
-        self._wake: asyncio.Event | None = None
-        self._dispatcher: asyncio.Task[None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -191,28 +182,15 @@ class DaskJobExecutor:
             raise RuntimeError(f"WMDS_DASK_SCHEDULER={self.scheduler}: no Dask scheduler "
                                f"answered within {CONNECT_TIMEOUT_S:g} s: {exc}") from exc
         self.recover()
-        self._wake = asyncio.Event()
-        self._dispatcher = asyncio.create_task(self._dispatch(), name="wmds-dask-dispatcher")
-        self.notify()
+        self._start_dispatching("wmds-dask-dispatcher")
 
     def recover(self) -> list[Job]:
         """Fail the jobs a previous server left running (their workers report to nobody)."""
-        failed = []
-        for job in self.store.with_status(JobStatus.RUNNING):
-            self._seal_stream(job.id)
-            updated = self.store.transition(job.id, JobStatus.RUNNING, JobStatus.FAILED,
-                                            error=RESTARTED)
-            if updated is not None:
-                failed.append(updated)
-        return failed
+        return self._fail_left_running()
 
     async def stop(self) -> None:
         """Stop dispatching, cancel the cluster's tasks of this server, fail running jobs."""
-        if self._dispatcher is not None:
-            self._dispatcher.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._dispatcher
-            self._dispatcher = None
+        await self._stop_dispatching()
         for remote in list(self._remote.values()):
             self._finish(remote.job_id, JobStatus.FAILED, error=STOPPED)
             await self._kill(remote)
@@ -230,26 +208,7 @@ class DaskJobExecutor:
         """Jobs a worker has started and not finished."""
         return sum(1 for r in self._remote.values() if r.claimed and not r.finished.is_set())
 
-    def notify(self) -> None:
-        """Wake the dispatcher: a job was queued or a slot freed."""
-        if self._wake is not None:
-            self._wake.set()
-
-    def job_dir(self, job_id: str) -> Path:
-        """The folder of one job (on the API's disk)."""
-        return self.jobs_dir / job_id
-
     # -- dispatch --------------------------------------------------------------------------
-
-    async def _dispatch(self) -> None:
-        assert self._wake is not None
-        while True:
-            await self._wake.wait()
-            self._wake.clear()
-            try:
-                self._fill_slots()
-            except Exception:
-                log.exception("dispatching queued jobs to Dask failed")
 
     def _fill_slots(self) -> None:
         if len(self._remote) >= self.max_workers:
@@ -461,34 +420,7 @@ class DaskJobExecutor:
 
     # -- outcome and cancel ----------------------------------------------------------------
 
-    def _finish(self, job_id: str, status: JobStatus, *, error: str | None = None,
-                summary: Mapping[str, float] | None = None,
-                artifacts: list[ArtifactInfo] | tuple[ArtifactInfo, ...] = ()) -> None:
-        self._seal_stream(job_id)
-        job = self.store.transition(job_id, JobStatus.RUNNING, status, error=error,
-                                    summary=summary, artifacts=artifacts)
-        if job is not None:
-            self.hub.close(job_id, self._end_message(job))
-
-    def _seal_stream(self, job_id: str) -> None:
-        part = self.job_dir(job_id) / (STREAM_FILE + PART_SUFFIX)
-        with contextlib.suppress(FileNotFoundError):
-            os.replace(part, self.job_dir(job_id) / STREAM_FILE)
-
-    def cancel(self, job: Job) -> Job | None:
-        """Cancel a queued or running job; None when it is already finished."""
-        for _ in range(3):
-            if job.status.is_terminal:
-                return None
-            updated = self.store.transition(job.id, job.status, JobStatus.CANCELLED)
-            if updated is not None:
-                remote = self._remote.get(job.id)
-                if remote is not None:
-                    self._spawn_kill(remote)
-                self.hub.close(job.id, self._end_message(updated))
-                return updated
-            fresh = self.store.get(job.id)
-            if fresh is None:
-                return None
-            job = fresh
-        return None
+    def _kill_running(self, job_id: str) -> None:
+        remote = self._remote.get(job_id)
+        if remote is not None:
+            self._spawn_kill(remote)

@@ -21,18 +21,17 @@ import multiprocessing.connection
 import multiprocessing.process
 import os
 import signal
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 
 import msgpack  # type: ignore[import-untyped]
 
+from wmds_service.jobs.dispatch import STOPPED, EndMessage, JobDispatcher
 from wmds_service.jobs.models import ArtifactInfo, Job, JobStatus
 from wmds_service.jobs.store import JobStore
 from wmds_service.jobs.streams import StreamHub
 from wmds_service.jobs.worker import (
     PARENT_PID_ENV,
-    PART_SUFFIX,
-    STREAM_FILE,
     WORKER_MODULE,
     warm_main,
 )
@@ -41,10 +40,7 @@ from wmds_service.processes.warm import ensure_fork_server, has_fork_server, war
 
 log = logging.getLogger(__name__)
 
-RESTARTED = "server restarted during run"
-STOPPED = "server stopped during run"
 
-EndMessage = Callable[[Job], dict[str, object]]
 
 
 def kill_group(pid: int) -> None:
@@ -184,7 +180,7 @@ def _log_tail(path: Path, limit: int = 400) -> str:
     return lines[-1].strip() if lines else ""
 
 
-class JobExecutor:
+class JobExecutor(JobDispatcher):
     """Runs queued jobs in worker processes.
 
     Parameters
@@ -220,20 +216,11 @@ class JobExecutor:
         sample_every: int = 20,
         live_channels: bool = False,
     ) -> None:
-        if max_workers < 1:
-            raise ValueError("max_workers must be at least 1")
-        self.store = store
-        self.hub = hub
-        self.jobs_dir = jobs_dir
-        self.max_workers = max_workers
-        self.job_timeout_s = job_timeout_s
-        self.sample_every = sample_every
+        super().__init__(store, hub, jobs_dir, end_message, max_workers=max_workers,
+                         job_timeout_s=job_timeout_s, sample_every=sample_every)
         self.live_channels = live_channels
-        self._end_message = end_message
         self._tasks: dict[str, asyncio.Task[None]] = {}
         self._procs: dict[str, asyncio.subprocess.Process | WarmProcess] = {}
-        self._wake: asyncio.Event | None = None
-        self._dispatcher: asyncio.Task[None] | None = None
 
     # -- life cycle ------------------------------------------------------------------------
 
@@ -241,32 +228,21 @@ class JobExecutor:
         """Reconcile the store with reality, then start dispatching queued jobs."""
         self.recover()
         await asyncio.to_thread(ensure_fork_server)  # warms up while the first jobs queue
-        self._wake = asyncio.Event()
-        self._dispatcher = asyncio.create_task(self._dispatch(), name="wmds-dispatcher")
-        self.notify()
+        self._start_dispatching("wmds-dispatcher")
 
     def recover(self) -> list[Job]:
         """Fail jobs left running by a previous server and kill their leftover workers."""
-        failed = []
-        for job in self.store.with_status(JobStatus.RUNNING):
+
+        def kill_leftover(job: Job) -> None:
             if job.pid is not None and is_worker_of(job.pid, job.id):
                 log.warning("killing leftover worker %d of job %s", job.pid, job.id)
                 kill_group(job.pid)
-            self._seal_stream(job.id)
-            updated = self.store.transition(
-                job.id, JobStatus.RUNNING, JobStatus.FAILED, error=RESTARTED
-            )
-            if updated is not None:
-                failed.append(updated)
-        return failed
+
+        return self._fail_left_running(kill_leftover)
 
     async def stop(self) -> None:
         """Stop dispatching, kill running workers, mark their jobs failed."""
-        if self._dispatcher is not None:
-            self._dispatcher.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._dispatcher
-            self._dispatcher = None
+        await self._stop_dispatching()
         tasks = list(self._tasks.values())
         for task in tasks:
             task.cancel()
@@ -277,22 +253,7 @@ class JobExecutor:
         """Jobs with a worker slot."""
         return len(self._tasks)
 
-    def notify(self) -> None:
-        """Wake the dispatcher: a job was queued or a slot freed."""
-        if self._wake is not None:
-            self._wake.set()
-
     # -- dispatch --------------------------------------------------------------------------
-
-    async def _dispatch(self) -> None:
-        assert self._wake is not None
-        while True:
-            await self._wake.wait()
-            self._wake.clear()
-            try:
-                self._fill_slots()
-            except Exception:
-                log.exception("dispatching queued jobs failed")
 
     def _fill_slots(self) -> None:
         while len(self._tasks) < self.max_workers:
@@ -311,10 +272,6 @@ class JobExecutor:
         self.notify()
 
     # -- one job ---------------------------------------------------------------------------
-
-    def job_dir(self, job_id: str) -> Path:
-        """The folder of one job."""
-        return self.jobs_dir / job_id
 
     async def _run(self, job: Job) -> None:
         job_dir = self.job_dir(job.id)
@@ -419,61 +376,9 @@ class JobExecutor:
             tail = _log_tail(job_dir / "worker.log")
             self._finish(job_id, JobStatus.FAILED, error=f"{reason}: {tail}" if tail else reason)
 
-    def _finish(
-        self,
-        job_id: str,
-        status: JobStatus,
-        *,
-        error: str | None = None,
-        summary: Mapping[str, float] | None = None,
-        artifacts: Sequence[ArtifactInfo] = (),
-    ) -> None:
-        """Running -> ``status`` if still running (a cancel may have won), then end streams."""
-        self._seal_stream(job_id)
-        job = self.store.transition(
-            job_id,
-            JobStatus.RUNNING,
-            status,
-            error=error,
-            summary=summary,
-            artifacts=artifacts,
-        )
-        if job is not None:
-            self.hub.close(job_id, self._end_message(job))
-
-    def _seal_stream(self, job_id: str) -> None:
-        """Give a killed worker's partial frame recording its final name, for replay."""
-        part = self.job_dir(job_id) / (STREAM_FILE + PART_SUFFIX)
-        with contextlib.suppress(FileNotFoundError):
-            os.replace(part, self.job_dir(job_id) / STREAM_FILE)
-
     # -- cancel ----------------------------------------------------------------------------
 
-    def cancel(self, job: Job) -> Job | None:
-        """Cancel a queued or running job; None when it is already finished.
-
-        Parameters
-        ----------
-        job : Job
-            The job as last read.
-
-        Returns
-        -------
-        Job or None
-            The cancelled job, or None if it reached a final state first.
-        """
-        for _ in range(3):
-            if job.status.is_terminal:
-                return None
-            updated = self.store.transition(job.id, job.status, JobStatus.CANCELLED)
-            if updated is not None:
-                proc = self._procs.get(job.id)
-                if proc is not None:
-                    kill_group(proc.pid)
-                self.hub.close(job.id, self._end_message(updated))
-                return updated
-            fresh = self.store.get(job.id)
-            if fresh is None:
-                return None
-            job = fresh
-        return None
+    def _kill_running(self, job_id: str) -> None:
+        proc = self._procs.get(job_id)
+        if proc is not None:
+            kill_group(proc.pid)
