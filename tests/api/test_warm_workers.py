@@ -71,3 +71,48 @@ def test_killed_fork_server_is_replaced(make_client, h: SimpleNamespace) -> None
     assert failed["error"].startswith("worker process"), failed["error"]
     after = client.post("/v1/jobs", json=h.SHORT_JOB).json()
     assert h.wait_status(client, after["id"], timeout_s=90)["status"] == "succeeded"
+
+
+def test_a_jobs_frames_pipe_is_closed_with_its_job_under_uvloop() -> None:
+    """uvicorn runs the API on uvloop, which keeps a read pipe registered until its
+    transport is closed: a frames pipe left open past its job (killed before its end of
+    file) made a later job's pipe with the same fd number fail with 'File exists'. The
+    server's ends close the transport, and the fd number can be used again."""
+    import asyncio
+    import multiprocessing
+
+    import uvloop
+
+    from wmds_service.jobs.executor import _ServerEnds
+
+    async def connect(fd: int) -> tuple[asyncio.StreamReader, asyncio.BaseTransport]:
+        reader = asyncio.StreamReader()
+        transport, _ = await asyncio.get_running_loop().connect_read_pipe(
+            lambda: asyncio.StreamReaderProtocol(reader), os.fdopen(fd, "rb", buffering=0))
+        return reader, transport
+
+    async def main() -> None:
+        r, w = os.pipe()
+        reader, transport = await connect(r)
+        os.write(w, b"frame")
+        assert await reader.readexactly(5) == b"frame"  # reading, no end of file yet
+        life, _other = multiprocessing.Pipe(duplex=False)
+        _ServerEnds(life, transport).close()
+        await asyncio.sleep(0)
+        try:
+            os.fstat(r)
+        except OSError:
+            pass
+        else:
+            raise AssertionError(f"fd {r} of the frames pipe is still open after its job")
+        assert life.closed
+        r2, w2 = os.pipe()
+        assert r2 == r, "the fd number comes again (the lowest free one)"
+        reader2, transport2 = await connect(r2)  # was: [Errno 17] File exists
+        os.write(w2, b"next")
+        os.close(w2)
+        assert await reader2.read() == b"next"
+        transport2.close()
+        os.close(w)
+
+    uvloop.run(main())

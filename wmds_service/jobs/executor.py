@@ -75,14 +75,23 @@ def is_worker_of(pid: int, job_id: str) -> bool:
     return False
 
 
-class _Lifeline:
-    """The server's end of a warm worker's lifeline pipe (``close`` like a stdin pipe)."""
+class _ServerEnds:
+    """The server's ends of a warm worker's pipes, closed like a stdin pipe when the job is
+    over: the lifeline, and the transport that reads the frames pipe.
 
-    def __init__(self, conn: multiprocessing.connection.Connection) -> None:
+    The transport must be closed explicitly: uvloop (uvicorn's loop) keeps a read pipe
+    registered until its transport is closed, and once the pipe's file was closed behind its
+    back (the job killed before its end of file, the file object collected) the next pipe
+    that gets the same fd number fails to connect with ``[Errno 17] File exists``."""
+
+    def __init__(self, conn: multiprocessing.connection.Connection,
+                 frames: asyncio.BaseTransport) -> None:
         self._conn = conn
+        self._frames = frames
 
     def close(self) -> None:
         self._conn.close()
+        self._frames.close()  # closes the pipe's file too
 
 
 class WarmProcess:
@@ -91,12 +100,12 @@ class WarmProcess:
     ``wait``, ``returncode``)."""
 
     def __init__(self, proc: multiprocessing.process.BaseProcess, stdout: asyncio.StreamReader,
-                 lifeline: multiprocessing.connection.Connection) -> None:
+                 ends: _ServerEnds) -> None:
         assert proc.pid is not None
         self._proc = proc
         self.pid: int = proc.pid
         self.stdout = stdout
-        self.stdin = _Lifeline(lifeline)
+        self.stdin = ends
         self._exited: asyncio.Future[None] | None = None
 
     @classmethod
@@ -128,8 +137,9 @@ class WarmProcess:
         reader = asyncio.StreamReader()
         pipe = os.fdopen(os.dup(frames_r.fileno()), "rb", buffering=0)
         frames_r.close()
-        await loop.connect_read_pipe(lambda: asyncio.StreamReaderProtocol(reader), pipe)
-        return cls(proc, reader, life_w)
+        transport, _ = await loop.connect_read_pipe(
+            lambda: asyncio.StreamReaderProtocol(reader), pipe)
+        return cls(proc, reader, _ServerEnds(life_w, transport))
 
     @property
     def returncode(self) -> int | None:
