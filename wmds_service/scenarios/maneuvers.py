@@ -1,24 +1,36 @@
 """Maneuver mining: run a SUMO configuration once and list what every vehicle does.
 
-The scenario runs as in :mod:`.sumocfg_source` (same forced options, same seed, so a mined
-window is the same traffic when the ego is then run on its own). Every vehicle is subscribed
-to its lane and speed on departure; per step the mining looks at what changed:
+The scenario runs as in :mod:`.sumocfg_source` (the same command: the config's own step
+length, the same forced options and seed, so a mined window is the same traffic when the
+ego is then run on its own). Every vehicle is subscribed to its lane, speed and stop state
+on departure (nothing else is read every step); per step the mining looks at what changed:
 
 * **Turns** (``right-turn``, ``left-turn``, ``u-turn``): when a vehicle reaches a normal lane
   of another edge, the connection it took is the link of its previous normal lane to that
-  lane (libsumo ``lane.getLinks``); its SUMO direction ``dir`` is ``r``, ``l`` or ``t``
-  (partial turns ``R``/``L`` and straight ``s`` are not turns here). The window is from the
-  first step on the junction-internal lane (or on the new lane, if a step skipped the
-  junction) to the first step on the new lane; ``junction`` is the to-junction of the
-  previous edge; ``signalised`` is true if a traffic light controls that link
-  (``trafficlight.getControlledLinks``).
-* **Stops** (``stop``): the speed below :data:`HALT_SPEED_M_S` (SUMO's own halting threshold
-  for waiting time) for at least :data:`MIN_STOP_S`, not at a scheduled stop (at lights, in
-  queues, yielding); ``junction`` is the next junction ahead, ``signalised`` true if a
-  traffic light is within :data:`TLS_AHEAD_M` ahead.
+  lane (libsumo ``lane.getLinks``; the link to that edge if a lane change in the same step
+  put it on another lane); its SUMO direction ``dir`` is ``r``, ``l`` or ``t`` (partial
+  turns ``R``/``L`` and straight ``s`` are not turns here). If one step took the vehicle
+  over a whole edge (short edges, long steps), the connections in between are read from
+  its route (``vehicle.getRoute``, ``getRouteIndex``) and all get that step's window. The
+  window is from the first step on the junction-internal lane (or on the new lane, if a
+  step skipped the junction) to the first step on the new lane; ``junction`` is the
+  to-junction of the previous edge; ``signalised`` is true if a traffic light controls
+  that link (``trafficlight.getControlledLinks``). No connection is recorded across a
+  teleport.
+* **Stops** (``stop``): SUMO's own definition of waiting (its tripinfo ``waitingCount``):
+  from the first step after departure, a run of steps with the speed at or below
+  :data:`HALT_SPEED_M_S`; reported if it lasts at least :data:`MIN_STOP_S` and no step of
+  it is at a scheduled stop (so: at lights, in queues, yielding; SUMO also counts the step
+  in which a vehicle comes to rest at a scheduled stop, before it is marked stopped, as
+  waiting); ``junction`` is the next junction ahead, ``signalised`` true if a traffic light
+  is within :data:`TLS_AHEAD_M` ahead. Lane, speed and stop state are the per-step
+  subscription.
 * **Pull-outs** (``pull-out``): a vehicle that departs at a stop (a parking area or a
-  roadside stop) or with a non-zero lateral position; from its departure to the first step
-  at :data:`PULL_OUT_DONE_M_S` after it moved off.
+  roadside stop: at departure its next scheduled stop is on its lane and its position is
+  within the stop's extent, as ``departPos="stop"`` puts it) or with a non-zero lateral
+  position. The window is from the first step it is no longer stopped (after the stop's
+  duration; for a lateral start: from the departure) to the first step at
+  :data:`PULL_OUT_DONE_M_S`; ``junction`` is the junction ahead.
 
 Rows are sorted by ``(begin_s, vehicle, kind)``; their position in that list is the
 ``index`` that ``wmds run --sumo-config ... --maneuver INDEX`` takes.
@@ -51,7 +63,8 @@ from wmds_service.scenarios.sumocfg_source import (
 KINDS: tuple[str, ...] = ("right-turn", "left-turn", "u-turn", "pull-out", "stop")
 #: SUMO connection direction -> maneuver kind.
 TURN_OF_DIR: dict[str, str] = {"r": "right-turn", "l": "left-turn", "t": "u-turn"}
-#: Below this speed a vehicle is halting (m/s): SUMO's threshold for waiting time.
+#: At or below this speed a vehicle is waiting (m/s): SUMO's ``SUMO_const_haltingSpeed``, the
+#: threshold of its tripinfo ``waitingTime`` / ``waitingCount``.
 HALT_SPEED_M_S = 0.1
 #: Shortest halt reported as a stop (s).
 MIN_STOP_S = 1.0
@@ -59,6 +72,10 @@ MIN_STOP_S = 1.0
 TLS_AHEAD_M = 50.0
 #: A pull-out ends at the first step at this speed after moving off (m/s).
 PULL_OUT_DONE_M_S = 5.0
+#: Position tolerance of "at the stop" and "non-zero lateral position" (m): SUMO's
+#: ``POSITION_EPS``.
+POSITION_EPS_M = 0.1
+_AWAIT, _STOPPED, _LEAVING = 0, 1, 2
 #: Lead-in before and run-out after a mined window when it is run (s).
 LEAD_IN_S = 5.0
 LEAD_OUT_S = 3.0
@@ -102,8 +119,24 @@ def parse_kinds(raw: str | Sequence[str] | None) -> tuple[str, ...]:
     return kinds
 
 
-def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:
-    """Every maneuver of every vehicle of the scenario (one run in a child process).
+@dataclass(frozen=True, slots=True)
+class MiningRun:
+    """The maneuvers of one mining run and what the run did: ``steps`` (simulation steps),
+    ``step_length_s``, ``end_s`` (simulation time at the end), ``departed``, ``arrived``
+    (vehicles), ``teleports`` (teleports started)."""
+
+    rows: list[Maneuver]
+    steps: int
+    step_length_s: float
+    end_s: float
+    departed: int
+    arrived: int
+    teleports: int
+
+
+def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
+    """Every maneuver of every vehicle of the scenario (one run in a child process), with
+    the run's figures.
 
     Raises
     ------
@@ -123,8 +156,16 @@ def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:
                       out["end_s"].tolist(), out["junction"].tolist(),
                       out["signalised"].tolist(), out["depart_s"].tolist(),
                       out["arrival_s"].tolist(), strict=True))
-    return [Maneuver(i, v, k, b, e, j, bool(sig), d, a)
-            for i, (b, v, k, e, j, sig, d, a) in enumerate(rows)]
+    found = [Maneuver(i, v, k, b, e, j, bool(sig), d, a)
+             for i, (b, v, k, e, j, sig, d, a) in enumerate(rows)]
+    return MiningRun(found, int(out["steps"]), float(out["step_length_s"]),
+                     float(out["sim_end_s"]), int(out["departed"]), int(out["arrived"]),
+                     int(out["teleports"]))
+
+
+def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:
+    """Every maneuver of every vehicle of the scenario (:func:`mine_run`'s rows)."""
+    return mine_run(config, seed).rows
 
 
 def maneuver_run(config: Path | str, index: int, seed: int = 0, *,
@@ -158,26 +199,42 @@ class _Miner:
             for links in traci.trafficlight.getControlledLinks(tls):
                 for link in links:
                     self.tls_links.add((link[0], link[1]))
-        self.links: dict[str, dict[str, str]] = {}
+        # lane -> to lane (and "edge:" + to edge) -> (dir, signalised)
+        self.links: dict[str, dict[str, tuple[str, bool]]] = {}
         self.to_junction: dict[str, str] = {}
         self.rows: list[tuple[str, str, float, float, str, bool]] = []
         self.lane: dict[str, str] = {}
         self.normal: dict[str, str] = {}
         self.entered: dict[str, float] = {}
-        self.halt: dict[str, tuple[float, str, bool, bool]] = {}
-        self.pull: dict[str, tuple[float, bool]] = {}
+        self.fresh: set[str] = set()
+        self.halt: dict[str, list[Any]] = {}
+        # pull-out candidates: vehicle -> (phase, begin, edge of the stop); phases: _AWAIT
+        # (departed at a stop, not stopped yet: SUMO stops it in a later step, in a parking
+        # area after rolling to a free lot), _STOPPED, _LEAVING (begin set: pulling out)
+        self.pull: dict[str, tuple[int, float, str]] = {}
         self.depart: dict[str, float] = {}
         self.arrival: dict[str, float] = {}
 
-    def _dir(self, a: str, b: str) -> str | None:
+    def _link(self, a: str, b: str) -> tuple[str, bool] | None:
+        """(dir, signalised) of the connection from lane ``a`` to lane ``b`` (or, if that
+        lane pair has no link, from ``a`` to ``b``'s edge); None if there is none."""
         table = self.links.get(a)
         if table is None:
             table = {}
             for link in self.traci.lane.getLinks(a):
-                table.setdefault(link[0], link[6])
-                table.setdefault("edge:" + _edge(link[0]), link[6])
+                value = (link[6], (a, link[0]) in self.tls_links)
+                table.setdefault(link[0], value)
+                table.setdefault("edge:" + _edge(link[0]), value)
             self.links[a] = table
         return table.get(b, table.get("edge:" + _edge(b)))
+
+    def _edge_link(self, a: str, b: str) -> tuple[str, bool] | None:
+        """(dir, signalised) of a connection from edge ``a`` to edge ``b`` (any lanes)."""
+        for k in range(self.traci.edge.getLaneNumber(a)):
+            found = self._link(f"{a}_{k}", f"{b}_0")
+            if found is not None:
+                return found
+        return None
 
     def _junction(self, edge: str) -> str:
         j = self.to_junction.get(edge)
@@ -187,17 +244,39 @@ class _Miner:
 
     def departed(self, vid: str, t: float) -> None:
         tc = self.traci.constants
-        self.traci.vehicle.subscribe(vid, (tc.VAR_LANE_ID, tc.VAR_SPEED))
+        self.traci.vehicle.subscribe(vid, (tc.VAR_LANE_ID, tc.VAR_SPEED, tc.VAR_STOPSTATE))
         self.depart[vid] = t
-        if (self.traci.vehicle.isStopped(vid)
-                or abs(self.traci.vehicle.getLateralLanePosition(vid)) > 1e-6):
-            self.pull[vid] = (t, False)
+        self.fresh.add(vid)
+        v = self.traci.vehicle
+        edge = self._stop_edge(vid)
+        if edge:
+            self.pull[vid] = (_STOPPED if v.isStopped(vid) else _AWAIT, math.nan, edge)
+        elif abs(v.getLateralLanePosition(vid)) > POSITION_EPS_M:
+            self.pull[vid] = (_LEAVING, t, "")
+
+    def _stop_edge(self, vid: str) -> str:
+        """The edge of the vehicle's next scheduled stop if it departs at that stop, else
+        ``""``."""
+        v = self.traci.vehicle
+        stops = v.getStops(vid, 1)
+        lane = v.getLaneID(vid)
+        if not stops or not lane or _edge(stops[0].lane) != _edge(lane):
+            return ""
+        pos = float(v.getLanePosition(vid))
+        inside = stops[0].startPos - POSITION_EPS_M <= pos <= stops[0].endPos + POSITION_EPS_M
+        return _edge(lane) if inside else ""
+
+    def teleported(self, vid: str) -> None:
+        """A teleport starts: the next lane it reaches is not a connection it drove."""
+        self.normal.pop(vid, None)
+        self.entered.pop(vid, None)
 
     def step(self, t: float, results: Mapping[str, Mapping[int, Any]]) -> None:
         tc = self.traci.constants
         for vid, data in results.items():
             lane = data[tc.VAR_LANE_ID]
             speed = data[tc.VAR_SPEED]
+            stopped = bool(data[tc.VAR_STOPSTATE] & 1)
             if lane != self.lane.get(vid):
                 self.lane[vid] = lane
                 if lane.startswith(":"):
@@ -205,34 +284,69 @@ class _Miner:
                 elif lane:
                     prev = self.normal.get(vid)
                     if prev is not None and _edge(prev) != _edge(lane):
-                        self._connection(vid, prev, lane, self.entered.get(vid, t), t)
+                        self._passed(vid, prev, lane, self.entered.get(vid, t), t)
                     self.normal[vid] = lane
                     self.entered.pop(vid, None)
-            halting = speed < HALT_SPEED_M_S
-            if halting and vid not in self.halt:
-                self.halt[vid] = self._halt_start(vid, t, lane)
-            elif not halting and vid in self.halt:
+            if vid in self.fresh:
+                # the departure step: the speed is the insertion speed, not a driven one
+                # (SUMO's tripinfo starts counting waiting at the next step too)
+                self.fresh.discard(vid)
+                continue
+            halting = speed <= HALT_SPEED_M_S
+            halt = self.halt.get(vid)
+            if halting and halt is None:
+                self.halt[vid] = self._halt_start(vid, t, lane, stopped)
+            elif halting and stopped:
+                halt[3] = True  # the halt is (or ends) at a scheduled stop
+            elif not halting and halt is not None:
                 self._halt_end(vid, t)
-            pull = self.pull.get(vid)
-            if pull is not None:
-                if not halting and not pull[1]:
-                    self.pull[vid] = (pull[0], True)
-                elif pull[1] and speed >= PULL_OUT_DONE_M_S:
-                    self._pull_end(vid, t)
+            if vid in self.pull:
+                self._pull_step(vid, t, speed, lane, stopped)
 
-    def _connection(self, vid: str, a: str, b: str, begin: float, t: float) -> None:
-        kind = TURN_OF_DIR.get(self._dir(a, b) or "")
+    def _pull_step(self, vid: str, t: float, speed: float, lane: str, stopped: bool) -> None:
+        phase, begin, edge = self.pull[vid]
+        if phase == _LEAVING:
+            if speed >= PULL_OUT_DONE_M_S:
+                self._pull_end(vid, t)
+            return
+        if phase == _AWAIT and stopped:
+            self.pull[vid] = (_STOPPED, begin, edge)
+        elif phase == _STOPPED and not stopped:
+            self.pull[vid] = (_LEAVING, t, edge)
+            self._pull_step(vid, t, speed, lane, stopped)
+        elif phase == _AWAIT and lane and _edge(lane) != edge:
+            del self.pull[vid]  # left the stop's edge without stopping: no pull-out
+
+    def _passed(self, vid: str, a: str, b: str, begin: float, t: float) -> None:
+        """The vehicle went from normal lane ``a`` to normal lane ``b`` of another edge."""
+        found = self._link(a, b)
+        if found is not None:
+            self._turn(vid, found, _edge(a), begin, t)
+            return
+        # one step took it over at least one whole edge: the edges between from its route
+        route = self.traci.vehicle.getRoute(vid)
+        j = int(self.traci.vehicle.getRouteIndex(vid))
+        ea = _edge(a)
+        i = next((k for k in range(min(j, len(route)) - 1, -1, -1) if route[k] == ea), None)
+        if i is None or j >= len(route) or route[j] != _edge(b):
+            return  # not along its route (rerouted in the same step): nothing known
+        for x, y in zip(route[i:j], route[i + 1:j + 1], strict=True):
+            link = self._link(a, b) if (x, y) == (ea, _edge(b)) else self._edge_link(x, y)
+            if link is not None:
+                self._turn(vid, link, x, begin, t)
+
+    def _turn(self, vid: str, link: tuple[str, bool], from_edge: str, begin: float,
+              t: float) -> None:
+        kind = TURN_OF_DIR.get(link[0])
         if kind is not None:
-            self.rows.append((vid, kind, begin, t, self._junction(_edge(a)),
-                              (a, b) in self.tls_links))
+            self.rows.append((vid, kind, begin, t, self._junction(from_edge), link[1]))
 
-    def _halt_start(self, vid: str, t: float, lane: str) -> tuple[float, str, bool, bool]:
-        v = self.traci.vehicle
-        scheduled = bool(v.isStopped(vid))
-        tls = any(d <= TLS_AHEAD_M for _id, _i, d, _s in v.getNextTLS(vid))
+    def _halt_start(self, vid: str, t: float, lane: str, stopped: bool) -> list[Any]:
+        """[begin, junction ahead, light ahead, at a scheduled stop] of a new halt."""
+        tls = any(d <= TLS_AHEAD_M for _id, _i, d, _s in self.traci.vehicle.getNextTLS(vid))
         junction = "" if not lane else (lane[1:].rsplit("_", 2)[0] if lane.startswith(":")
                                         else self._junction(_edge(lane)))
-        return (t, junction, tls, scheduled)
+        return [t, junction, tls, stopped]
 
     def _halt_end(self, vid: str, t: float) -> None:
         t0, junction, tls, scheduled = self.halt.pop(vid)
@@ -240,7 +354,7 @@ class _Miner:
             self.rows.append((vid, "stop", t0, t, junction, tls))
 
     def _pull_end(self, vid: str, t: float) -> None:
-        t0, _moved = self.pull.pop(vid)
+        _phase, t0, _edge_id = self.pull.pop(vid)
         lane = self.normal.get(vid, "")
         self.rows.append((vid, "pull-out", t0, t,
                           self._junction(_edge(lane)) if lane else "", False))
@@ -249,9 +363,10 @@ class _Miner:
         self.arrival[vid] = t
         if vid in self.halt:
             self._halt_end(vid, t)
-        if vid in self.pull and self.pull[vid][1]:
+        if vid in self.pull and self.pull[vid][0] == _LEAVING:
             self._pull_end(vid, t)
         self.pull.pop(vid, None)
+        self.fresh.discard(vid)
         for table in (self.lane, self.normal, self.entered):
             table.pop(vid, None)
 
@@ -267,14 +382,20 @@ def mine_in_child(config: str, seed: int) -> dict[str, np.ndarray]:
         try:
             miner = _Miner(traci)
             sim_end = float(traci.simulation.getEndTime())
+            dt = float(traci.simulation.getDeltaT())
             t = float(traci.simulation.getTime())
+            steps = teleports = 0
             while traci.simulation.getMinExpectedNumber() > 0:
                 if (sim_end >= 0.0 and t >= sim_end - 1e-9) or t > MAX_SIM_TIME_S:
                     break
                 traci.simulationStep()
+                steps += 1
                 t = float(traci.simulation.getTime())
                 for vid in traci.simulation.getDepartedIDList():
                     miner.departed(vid, t)
+                for vid in traci.simulation.getStartingTeleportIDList():
+                    miner.teleported(vid)
+                    teleports += 1
                 miner.step(t, traci.vehicle.getAllSubscriptionResults())
                 for vid in traci.simulation.getArrivedIDList():
                     miner.arrived(vid, t)
@@ -295,4 +416,7 @@ def mine_in_child(config: str, seed: int) -> dict[str, np.ndarray]:
         "depart_s": np.array([miner.depart[r[0]] for r in rows], dtype=np.float64),
         "arrival_s": np.array([miner.arrival.get(r[0], math.nan) for r in rows],
                               dtype=np.float64),
+        "steps": np.asarray(steps), "step_length_s": np.asarray(dt),
+        "sim_end_s": np.asarray(t), "departed": np.asarray(len(miner.depart)),
+        "arrived": np.asarray(len(miner.arrival)), "teleports": np.asarray(teleports),
     }

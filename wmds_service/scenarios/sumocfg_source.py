@@ -5,21 +5,32 @@ Spec: ``sumocfg:<path>?ego=<vehicle id>[&begin=<s>][&end=<s>]`` (:func:`make_spe
 ``--sumo-config``; an uploaded scenario in the service, whose path the server chooses).
 
 The whole scenario runs as configured (its net, routes, additional files, traffic lights and
-other traffic); only the options the reference pipeline depends on are overridden, always,
-and every run says so (:func:`override_note`, in the reference's description):
+other traffic, and its own step length); only the options the reference pipeline depends on
+are overridden, always, and every run says so (:func:`override_note`, in the reference's
+description):
 
-* ``--step-length`` :data:`STEP_LENGTH_S` and ``--step-method.ballistic true``, as in the
-  library scenarios (``scenarios/sumo/*/*.sumocfg``): with the ballistic update SUMO's speed
-  is piecewise linear in time, which the speed filter of :mod:`.path_reference` interpolates
-  exactly;
+* ``--step-method.ballistic true``, as in the library scenarios
+  (``scenarios/sumo/*/*.sumocfg``): with the ballistic update SUMO's speed is piecewise
+  linear in time, which the speed filter of :mod:`.path_reference` interpolates exactly at
+  any step length;
 * ``--seed``: the job's seed, so that the same seed gives the same traffic;
 * ``--error-log`` (to pass SUMO's own messages on) and ``--no-step-log``.
 
-The ego is recorded from ``begin - PAD`` to ``end + PAD`` (default: its departure to its
-arrival) in a child process (libsumo, one simulation per process); the simulation runs only
-as far as the ego needs. Its lanes (including junction-internal ones) become the path, its
-SUMO speed the speed trace, both through the smooth builder of :mod:`.path_reference`
-exactly like the library SUMO scenarios (:mod:`.sumo_source`).
+The step length is the config's own ``step-length`` (SUMO's default
+:data:`DEFAULT_STEP_LENGTH_S` if it sets none), passed on explicitly so that the value used
+is the value reported. It is not forced to the library scenarios' 0.05 s: a city of
+thousands of vehicles costs SUMO about 13 times more at 0.05 s than at 1 s
+(``benchmarks/results/bench_city.md``), a mined window is only the same traffic when the ego
+is run at the step it was mined at (:mod:`.maneuvers` uses the same command), and the speed
+filter (a Gaussian of 0.25 s on the piecewise-linear speed) gives turn references within the
+jerk bound from 1 s steps too (``tests/wmds_service/scenarios/test_sumocfg.py``).
+
+The ego is recorded from ``begin - PAD`` to ``end + PAD`` (``PAD_S`` plus one step)
+(default: its departure to its arrival) in a child process (libsumo, one simulation per
+process); the simulation runs only as far as the ego needs. Its lanes (including junction-
+internal ones) become the path, its SUMO speed the speed trace, both through the smooth
+builder of :mod:`.path_reference` exactly like the library SUMO scenarios
+(:mod:`.sumo_source`).
 
 Bad input raises :class:`~wmds_service.errors.InputError`: field ``sumo_config`` (missing
 file, not a SUMO configuration, SUMO cannot load it: SUMO's message follows), ``ego`` (never
@@ -48,17 +59,17 @@ from wmds_service.scenarios.base import SIMULATION_TIMEOUT_S, ScenarioError, Sce
 from wmds_service.scenarios.path_reference import reference_from_path
 
 SUMOCFG_PREFIX = "sumocfg:"
-#: SUMO step length of every run (s): the value of the library scenarios' configs.
-STEP_LENGTH_S = 0.05
-#: Simulated time recorded before ``begin`` and after ``end``, for the speed filter (s).
+#: SUMO's own default ``--step-length`` (s), used when the config sets none.
+DEFAULT_STEP_LENGTH_S = 1.0
+#: Simulated time recorded before ``begin`` and after ``end`` beyond one step, for the speed
+#: filter (s): more than its kernel's half width (6 x 0.25 s).
 PAD_S = 2.0
 #: Longest simulated time a run may reach (s): one day.
 MAX_SIM_TIME_S = 86400.0
 #: How many departed vehicle ids an "ego never departs" error lists.
 LISTED_IDS = 8
 #: Options set on every run besides the seed (name -> value), see the module docstring.
-FORCED_OPTIONS: dict[str, str] = {"step-length": f"{STEP_LENGTH_S:g}",
-                                  "step-method.ballistic": "true"}
+FORCED_OPTIONS: dict[str, str] = {"step-method.ballistic": "true"}
 _INPUT_TAG = "INPUT["
 
 
@@ -147,6 +158,7 @@ def check_config(path: Path | str) -> Path:
     if _option(root, "net-file") is None:
         raise InputError("sumo_config", f"'{p}' names no net-file (<input><net-file "
                          "value=.../></input>)")
+    step_length_s(p)
     return p
 
 
@@ -161,21 +173,45 @@ def _option(root: ET.Element, name: str) -> str | None:
 def config_options(path: Path | str) -> dict[str, str | None]:
     """The config's own values of the options a run overrides (None: not set)."""
     root = ET.parse(Path(path)).getroot()
-    return {name: _option(root, name) for name in (*FORCED_OPTIONS, "seed")}
+    return {name: _option(root, name) for name in (*FORCED_OPTIONS, "seed", "step-length")}
+
+
+def step_length_s(path: Path | str) -> float:
+    """The config's ``step-length`` (s), :data:`DEFAULT_STEP_LENGTH_S` if it sets none.
+
+    Raises
+    ------
+    InputError
+        Field ``sumo_config``: the value is not a positive number of seconds.
+    """
+    raw = _option(ET.parse(Path(path)).getroot(), "step-length")
+    if raw is None:
+        return DEFAULT_STEP_LENGTH_S
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise InputError("sumo_config", f"'{path}': step-length must be a positive number "
+                         f"of seconds, got {raw!r}")
+    return value
 
 
 def override_note(path: Path | str, seed: int) -> str:
-    """One line saying which SUMO options a run sets and what the config had."""
+    """One line saying which SUMO options a run sets, what the config had, and the step
+    length the run uses (the config's own)."""
     own = config_options(path)
     forced = {**FORCED_OPTIONS, "seed": str(int(seed))}
     parts = [f"--{k} {v} (config: {own[k] if own[k] is not None else 'unset'})"
              for k, v in forced.items()]
-    return "SUMO options set by wmds: " + ", ".join(parts)
+    step = (f"the config's {step_length_s(path):g} s" if own["step-length"] is not None
+            else f"SUMO's default {DEFAULT_STEP_LENGTH_S:g} s (config: unset)")
+    return "SUMO options set by wmds: " + ", ".join(parts) + f"; step length {step}"
 
 
 def sumo_command(config: Path | str, seed: int, error_log: Path | str) -> list[str]:
     """The SUMO command line of a run (see the module docstring)."""
-    cmd = ["sumo", "-c", str(config)]
+    cmd = ["sumo", "-c", str(config), "--step-length", f"{step_length_s(config)!r}"]
     for key, value in FORCED_OPTIONS.items():
         cmd += [f"--{key}", value]
     return cmd + ["--seed", str(int(seed)), "--error-log", str(error_log),
@@ -309,6 +345,7 @@ def _record(traci: Any, ego: str, begin_s: float | None, end_s: float | None,  #
     length = math.nan
     t = 0.0
     sim_end = float(traci.simulation.getEndTime())
+    pad = PAD_S + float(traci.simulation.getDeltaT())
     while True:
         if math.isnan(depart) and traci.simulation.getMinExpectedNumber() <= 0:
             break
@@ -331,7 +368,7 @@ def _record(traci: Any, ego: str, begin_s: float | None, end_s: float | None,  #
             break
         if ego in traci.simulation.getStartingTeleportIDList():
             raise RuntimeError(f"SUMO teleported the ego '{ego}' at t={t:.2f} s")
-        if begin_s is not None and t < begin_s - PAD_S - 1e-9:
+        if begin_s is not None and t < begin_s - pad - 1e-9:
             continue
         lane = traci.vehicle.getLaneID(ego)
         if lane and (not lanes or lanes[-1] != lane):
@@ -339,7 +376,7 @@ def _record(traci: Any, ego: str, begin_s: float | None, end_s: float | None,  #
         x, y = traci.vehicle.getPosition(ego)
         rows.append((t, len(lanes) - 1, traci.vehicle.getLanePosition(ego),
                      traci.vehicle.getSpeed(ego), x, y))
-        if end_s is not None and t >= end_s + PAD_S - 1e-9:
+        if end_s is not None and t >= end_s + pad - 1e-9:
             break
     if math.isnan(depart):
         some = ", ".join(departed) if departed else "none"

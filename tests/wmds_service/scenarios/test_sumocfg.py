@@ -28,6 +28,8 @@ from wmds_service.scenarios.sumocfg_source import (
     make_spec,
     override_note,
     parse_spec,
+    simulate_config,
+    sumo_command,
 )
 
 DT_S = 0.001
@@ -188,11 +190,197 @@ def test_same_seed_same_reference_bit_for_bit(grid: GeneratedScenario,
     assert mining.mine(grid.config, seed=0) == mining.mine(grid.config, seed=0)
 
 
-def test_spec_round_trip_and_override_note(grid: GeneratedScenario) -> None:
+def test_spec_round_trip_and_override_note(grid: GeneratedScenario, tmp_path: Path) -> None:
     run = ConfigRun(str(grid.config), "veh 1&2", 1.5, 20.0)
     assert parse_spec(make_spec(run)) == run
     note = override_note(grid.config, 5)
-    assert "--step-length 0.05 (config: unset)" in note and "--seed 5" in note
+    assert "--step-method.ballistic true (config: unset)" in note and "--seed 5" in note
+    assert "step length SUMO's default 1 s (config: unset)" in note
+    # a config's own step length is the one the run uses (and says so)
+    own = tmp_path / "own.sumocfg"
+    own.write_text(grid.config.read_text().replace(
+        '<time><begin value="0"/></time>',
+        '<time><begin value="0"/><step-length value="0.5"/></time>'))
+    for name in ("net.net.xml", "routes.rou.xml"):
+        (tmp_path / name).symlink_to(grid.config.parent / name)
+    assert "step length the config's 0.5 s" in override_note(own, 0)
+    cmd = sumo_command(own, 0, tmp_path / "log")
+    assert cmd[cmd.index("--step-length") + 1] == "0.5"
+    m = next(r for r in mining.mine(own) if r.kind == "left-turn")
+    rec = simulate_config(ConfigRun(str(own), m.vehicle, m.begin_s, m.end_s))
+    assert np.allclose(np.diff(rec["t_s"]), 0.5)
+    own.write_text(own.read_text().replace('value="0.5"', 'value="fast"'))
+    with pytest.raises(InputError, match="step-length must be a positive number of seconds, "
+                                         "got 'fast'") as err:
+        mining.mine(own)
+    assert err.value.field == "sumo_config" and str(own) in str(err.value)
+
+
+# --- pull-outs and stops, checked against SUMO's own outputs ---------------------------------
+
+
+@pytest.fixture(scope="module")
+def with_stops(grid: GeneratedScenario, tmp_path_factory: pytest.TempPathFactory
+               ) -> tuple[Path, set[str]]:
+    """The grid with vehicles that depart from parking areas and from roadside stops
+    (``departPos="stop"``) and vehicles that stop at a roadside stop on their way; the
+    config writes SUMO's tripinfo, stop and FCD (per-step speed) outputs. Returns the config
+    and the ids of the vehicles written to depart at a stop."""
+    import sumolib
+
+    folder = tmp_path_factory.mktemp("stops")
+    for name in ("net.net.xml", "routes.rou.xml"):
+        (folder / name).symlink_to(grid.config.parent / name)
+    net = sumolib.net.readNet(str(grid.net))
+    edges = sorted((e for e in net.getEdges() if e.getLength() > 80.0), key=lambda e: e.getID())
+    far = {e.getID(): max(edges, key=lambda f: f.getFromNode().getCoord()[0]
+                          - e.getFromNode().getCoord()[0] + abs(f.getFromNode().getCoord()[1]
+                                                                - e.getFromNode().getCoord()[1]))
+           for e in edges}
+    additional = ["<additional>"]
+    vehicles: list[tuple[float, str]] = []
+    departing: set[str] = set()
+    for k, edge in enumerate(edges[:9]):
+        eid = edge.getID()
+        path, _cost = net.getShortestPath(edge, far[eid])
+        route = " ".join(e.getID() for e in path)
+        depart = 4.0 + 9.0 * k
+        if k % 3 == 0:  # from a parking area
+            additional.append(f'  <parkingArea id="pa{k}" lane="{eid}_0" startPos="20" '
+                              f'endPos="60" roadsideCapacity="2"/>')
+            vid = f"park{k}"
+            vehicles.append((depart, f'  <vehicle id="{vid}" depart="{depart:g}" '
+                                     f'departPos="stop"><route edges="{route}"/><stop '
+                                     f'parkingArea="pa{k}" duration="8"/></vehicle>'))
+            departing.add(vid)
+        elif k % 3 == 1:  # from a roadside stop
+            vid = f"kerb{k}"
+            vehicles.append((depart, f'  <vehicle id="{vid}" depart="{depart:g}" '
+                                     f'departPos="stop"><route edges="{route}"/><stop '
+                                     f'lane="{eid}_0" endPos="50" duration="6"/></vehicle>'))
+            departing.add(vid)
+        else:  # departs at the start of its edge and stops at the kerb of its second edge
+            second = path[1].getID()
+            vehicles.append((depart, f'  <vehicle id="via{k}" depart="{depart:g}"><route '
+                                     f'edges="{route}"/><stop lane="{second}_0" endPos="50" '
+                                     f'duration="6"/></vehicle>'))
+    (folder / "stops.add.xml").write_text("\n".join([*additional, "</additional>", ""]))
+    (folder / "stops.rou.xml").write_text(
+        "\n".join(["<routes>", *(v for _d, v in sorted(vehicles)), "</routes>", ""]))
+    config = folder / "run.sumocfg"
+    config.write_text(
+        '<configuration>\n  <input><net-file value="net.net.xml"/>'
+        '<route-files value="routes.rou.xml,stops.rou.xml"/>'
+        '<additional-files value="stops.add.xml"/></input>\n'
+        '  <output><tripinfo-output value="tripinfo.xml"/>'
+        '<stop-output value="stops.xml"/><fcd-output value="fcd.xml"/>'
+        '<fcd-output.attributes value="speed"/><precision value="6"/></output>\n'
+        '  <processing><time-to-teleport value="-1"/></processing>\n</configuration>\n')
+    return config, departing
+
+
+@pytest.fixture(scope="module")
+def stops_mined(with_stops: tuple[Path, set[str]]) -> mining.MiningRun:
+    return mining.mine_run(with_stops[0], seed=0)
+
+
+def test_pull_outs_are_exactly_the_departures_at_a_stop(
+        with_stops: tuple[Path, set[str]], stops_mined: mining.MiningRun) -> None:
+    import sumolib
+
+    config, departing = with_stops
+    folder = config.parent
+    trips = {t.id: t for t in sumolib.xml.parse(str(folder / "tripinfo.xml"), "tripinfo")}
+    areas = {pa.id: pa for pa in sumolib.xml.parse(str(folder / "stops.add.xml"),
+                                                   "parkingArea")}
+    first_stop: dict[str, object] = {}
+    for st in sumolib.xml.parse(str(folder / "stops.xml"), "stopinfo"):
+        first_stop.setdefault(st.id, st)
+    # SUMO's own account: the first stop is on the lane the vehicle departed on, and the
+    # departure position is within the stop (the parking area's extent, the kerb stop's end)
+    from_sumo = set()
+    for vid, st in first_stop.items():
+        trip = trips[vid]
+        pos = float(trip.departPos)
+        if st.parkingArea:
+            pa = areas[st.parkingArea]
+            inside = float(pa.startPos) <= pos <= float(pa.endPos)
+        else:
+            inside = abs(pos - float(st.pos)) <= 0.1
+        if trip.departLane == st.lane and inside:
+            from_sumo.add(vid)
+    assert from_sumo == departing  # SUMO did what the routes say
+    pulls = [m for m in stops_mined.rows if m.kind == "pull-out"]
+    assert sorted(m.vehicle for m in pulls) == sorted(departing)  # each exactly once
+    dt = stops_mined.step_length_s
+    for m in pulls:
+        ended = float(first_stop[m.vehicle].ended)
+        # from leaving the stop (SUMO's stop end; mined times are the step after) ...
+        assert ended <= m.begin_s <= ended + dt + 1e-9, m
+        # ... to the first step at the pull-out speed, within the vehicle's drive
+        assert m.begin_s < m.end_s <= float(trips[m.vehicle].arrival) + dt + 1e-9
+    assert {m.vehicle for m in stops_mined.rows if m.vehicle.startswith("via")}  # they drove
+
+
+def _halts_from_fcd(folder: Path, dt: float) -> dict[str, list[float]]:
+    """Per vehicle, the begin times of its halts recounted from SUMO's FCD output: from its
+    second step on, runs of steps at or below 0.1 m/s lasting at least 1 s, none of whose
+    steps is within one of its scheduled stops (SUMO's stop output)."""
+    import sumolib
+
+    stops: dict[str, list[tuple[float, float]]] = {}
+    for st in sumolib.xml.parse(str(folder / "stops.xml"), "stopinfo"):
+        stops.setdefault(st.id, []).append((float(st.started), float(st.ended)))
+    speeds: dict[str, list[tuple[float, float]]] = {}
+    for step in sumolib.xml.parse(str(folder / "fcd.xml"), "timestep"):
+        for veh in step.vehicle or []:
+            speeds.setdefault(veh.id, []).append((float(step.time), float(veh.speed)))
+    out: dict[str, list[float]] = {}
+    for vid, trace in speeds.items():
+        runs: list[list[float]] = []
+        for k, (t, v) in enumerate(trace[1:], start=1):
+            if v <= 0.1:
+                if runs and runs[-1][1] == trace[k - 1][0]:
+                    runs[-1][1] = t
+                else:
+                    runs.append([t, t])
+        for t0, t1 in runs:
+            end = t1 + dt  # the first step moving again (or the arrival)
+            scheduled = any(a <= t1 + 1e-9 and t0 <= b + 1e-9 for a, b in stops.get(vid, []))
+            if not scheduled and end - t0 >= 1.0 - 1e-9:
+                out.setdefault(vid, []).append(t0)
+    return out
+
+
+def test_stops_are_the_halts_in_sumos_own_output(with_stops: tuple[Path, set[str]],
+                                                 stops_mined: mining.MiningRun) -> None:
+    """Per vehicle, the mined stops are the halts recounted from SUMO's FCD output; for the
+    vehicles without scheduled stops they are exactly SUMO's tripinfo ``waitingCount`` (its
+    own count of halts; for vehicles with stops SUMO sometimes counts the step in which one
+    comes to rest at the stop, before it is marked stopped, which the mining leaves out)."""
+    import sumolib
+
+    folder = with_stops[0].parent
+    dt = stops_mined.step_length_s
+    assert dt >= mining.MIN_STOP_S  # every SUMO halt lasts >= 1 s
+    mined: dict[str, list[float]] = {}
+    for m in stops_mined.rows:
+        if m.kind == "stop":
+            mined.setdefault(m.vehicle, []).append(m.begin_s)
+    recount = _halts_from_fcd(folder, dt)
+    assert {v: len(b) for v, b in recount.items()} == {v: len(b) for v, b in mined.items()}
+    for vid, begins in recount.items():  # the same halts; FCD's time stamp is the step's
+        # start, the mining's the time after the step
+        assert np.allclose(np.array(mined[vid]) - np.array(begins), dt), vid
+    trips = {t.id: t for t in sumolib.xml.parse(str(folder / "tripinfo.xml"), "tripinfo")}
+    with_stop = {st.id for st in sumolib.xml.parse(str(folder / "stops.xml"), "stopinfo")}
+    assert len(with_stop) == 9
+    plain = {v: int(t.waitingCount) for v, t in trips.items() if v not in with_stop}
+    assert {v: n for v, n in plain.items() if n} == {v: len(b) for v, b in mined.items()
+                                                     if v not in with_stop}
+    assert sum(plain.values()) > 20  # the lights make queues
+    assert stops_mined.departed == len(trips) == stops_mined.arrived
+    assert stops_mined.teleports == 0
 
 
 # --- bad input: exit 2 naming the file or field and what is valid ------------------------
