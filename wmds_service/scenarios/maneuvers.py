@@ -296,7 +296,7 @@ class _Miner:
             halt = self.halt.get(vid)
             if halting and halt is None:
                 self.halt[vid] = self._halt_start(vid, t, lane, stopped)
-            elif halting and stopped:
+            elif halting and stopped and halt is not None:
                 halt[3] = True  # the halt is (or ends) at a scheduled stop
             elif not halting and halt is not None:
                 self._halt_end(vid, t)
