@@ -41,7 +41,8 @@ def run(args: argparse.Namespace) -> int:
 COMMAND = Command(
     name="sumo-maneuvers", help="list the turns, stops and pull-outs of a SUMO scenario",
     add_arguments=add_arguments, run=run,
-    description="Runs the scenario once (step length, ballistic update and seed set as for "
+    description="Runs the scenario once (at the config's own step length, SUMO's default "
+                "1 s if it sets none; ballistic update and seed set as for "
                 "`wmds run --sumo-config`) and lists per vehicle its right and left turns, "
                 "U-turns, pull-outs and stops with their time windows. The index is what "
                 "`wmds run --sumo-config PATH --maneuver INDEX` takes.")

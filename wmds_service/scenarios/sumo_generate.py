@@ -1,9 +1,10 @@
 """Generated SUMO scenarios (for tests and benchmarks): SUMO's own tools, from the wheel.
 
-:func:`generate_scenario` builds a network with ``netgenerate`` (a grid or a random network,
-traffic lights on), random demand with ``randomTrips.py`` (routed by ``duarouter``), and a
-``run.sumocfg`` naming both. Nothing here is hand-written network data; the same arguments
-give the same files (every tool gets an explicit seed).
+:func:`generate_scenario` (small networks for the tests) and :func:`generate_city` (a city of
+thousands of vehicles for the benchmark) build a network with ``netgenerate`` (a grid or a
+random network, traffic lights on), random demand with ``randomTrips.py`` (routed by
+``duarouter``), and a ``run.sumocfg`` naming both. Nothing here is hand-written network
+data; the same arguments give the same files (every tool gets an explicit seed).
 """
 
 from __future__ import annotations
@@ -104,4 +105,48 @@ def generate_scenario(folder: Path | str, *, network: str = "grid", size: int = 
         + ('  <processing><time-to-teleport value="-1"/></processing>\n' if not teleport
            else "")
         + "</configuration>\n")
+    return GeneratedScenario(config=config, net=net, routes=routes)
+
+
+def generate_city(folder: Path | str, *, iterations: int = 500, vehicles: int = 5000,
+                  duration_s: float = 3600.0, seed: int = 11,
+                  limit_turn_speed_m_s2: float = 2.0) -> GeneratedScenario:
+    """A city-sized scenario as a SUMO user would build one from SUMO's own tools.
+
+    Network (``netgenerate --rand``, ``iterations`` growth steps: about that many
+    junctions): blocks 80 to 240 m long, one or two lanes per direction drawn at random,
+    traffic lights where netconvert's heuristic puts them (junctions whose incoming lanes
+    add up to more than its speed threshold) as SUMO's gap-actuated programs, the outer
+    junctions marked as fringe. Demand (``randomTrips.py`` with ``duarouter``):
+    ``vehicles`` trips evenly over ``duration_s`` (one every ``duration_s / vehicles`` s),
+    fringe edges weighted 5 times (through traffic), at least 300 m between origin and
+    destination, routes validated (trips duarouter cannot route are dropped) and without
+    loops, inserted on the best lane at the allowed speed (SUMO's advice for dense demand).
+    The config keeps SUMO's defaults otherwise: step length 1 s, teleport after 300 s of
+    being stuck (``time-to-teleport`` written out), LC2013 lane changing.
+    ``limit_turn_speed_m_s2`` as for :func:`generate_scenario`.
+    """
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    home = _sumo_home()
+    net = out / "net.net.xml"
+    _run([str(home / "bin" / "netgenerate"), "--seed", str(seed), "--rand",
+          "--rand.iterations", str(iterations), "--rand.min-distance", "80",
+          "--rand.max-distance", "240", "-L", "2", "--random-lanenumber", "--tls.guess",
+          "--tls.default-type", "actuated", "--fringe.guess", "--no-turnarounds", "false",
+          "--junctions.limit-turn-speed", f"{limit_turn_speed_m_s2:g}", "-o", net.name], out)
+    routes = out / "routes.rou.xml"
+    period = duration_s / vehicles
+    _run([sys.executable, str(home / "tools" / "randomTrips.py"), "-n", net.name,
+          "-o", "trips.trips.xml", "-r", routes.name, "--seed", str(seed), "-b", "0",
+          "-e", f"{duration_s:g}", "-p", f"{period!r}", "--fringe-factor", "5",
+          "--fringe-junctions", "--min-distance", "300", "--validate", "--remove-loops",
+          "-t", 'departLane="best" departSpeed="max"'], out)
+    config = out / "run.sumocfg"
+    config.write_text(
+        "<configuration>\n"
+        f'  <input><net-file value="{net.name}"/><route-files value="{routes.name}"/></input>\n'
+        '  <time><begin value="0"/></time>\n'
+        '  <processing><time-to-teleport value="300"/></processing>\n'
+        "</configuration>\n")
     return GeneratedScenario(config=config, net=net, routes=routes)

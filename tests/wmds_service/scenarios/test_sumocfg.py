@@ -322,6 +322,38 @@ def test_pull_outs_are_exactly_the_departures_at_a_stop(
     assert {m.vehicle for m in stops_mined.rows if m.vehicle.startswith("via")}  # they drove
 
 
+
+def test_pull_outs_from_a_lateral_position(grid: GeneratedScenario, tmp_path: Path) -> None:
+    """With SUMO's sublane model, vehicles that depart at the right edge of their lane
+    (``departPosLat="right"``) are pull-outs from their departure; SUMO's tripinfo output
+    (``departPosLat``) says which vehicles started off the lane's centre."""
+    import sumolib
+
+    for name in ("net.net.xml", "routes.rou.xml"):
+        (tmp_path / name).symlink_to(grid.config.parent / name)
+    routes = list(sumolib.xml.parse(str(grid.routes), "vehicle"))
+    side = []
+    for k, veh in enumerate(routes[5:20:5]):
+        side.append(f'  <vehicle id="side{k}" depart="{float(veh.depart) + 0.5:g}" '
+                    f'departPosLat="right"><route edges="{veh.route[0].edges}"/></vehicle>')
+    (tmp_path / "side.rou.xml").write_text("<routes>\n" + "\n".join(side) + "\n</routes>\n")
+    config = tmp_path / "run.sumocfg"
+    config.write_text(
+        '<configuration>\n  <input><net-file value="net.net.xml"/>'
+        '<route-files value="routes.rou.xml,side.rou.xml"/></input>\n'
+        '  <output><tripinfo-output value="tripinfo.xml"/></output>\n'
+        '  <processing><lateral-resolution value="0.8"/>'
+        '<time-to-teleport value="-1"/></processing>\n</configuration>\n')
+    run = mining.mine_run(config, seed=0)
+    trips = {t.id: t for t in sumolib.xml.parse(str(tmp_path / "tripinfo.xml"), "tripinfo")}
+    off_centre = {v for v, t in trips.items() if abs(float(t.departPosLat)) > 0.1}
+    assert off_centre == {"side0", "side1", "side2"}
+    pulls = [m for m in run.rows if m.kind == "pull-out"]
+    assert sorted(m.vehicle for m in pulls) == sorted(off_centre)
+    for m in pulls:
+        assert m.begin_s == m.depart_s < m.end_s
+
+
 def _halts_from_fcd(folder: Path, dt: float) -> dict[str, list[float]]:
     """Per vehicle, the begin times of its halts recounted from SUMO's FCD output: from its
     second step on, runs of steps at or below 0.1 m/s lasting at least 1 s, none of whose
