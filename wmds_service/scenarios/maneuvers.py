@@ -123,7 +123,8 @@ def parse_kinds(raw: str | Sequence[str] | None) -> tuple[str, ...]:
 class MiningRun:
     """The maneuvers of one mining run and what the run did: ``steps`` (simulation steps),
     ``step_length_s``, ``end_s`` (simulation time at the end), ``departed``, ``arrived``
-    (vehicles), ``teleports`` (teleports started)."""
+    (vehicles), ``teleports`` (teleports started), ``from_route`` (connections over edges a
+    step skipped, read from the vehicle's route)."""
 
     rows: list[Maneuver]
     steps: int
@@ -132,6 +133,7 @@ class MiningRun:
     departed: int
     arrived: int
     teleports: int
+    from_route: int
 
 
 def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
@@ -160,7 +162,7 @@ def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
              for i, (b, v, k, e, j, sig, d, a) in enumerate(rows)]
     return MiningRun(found, int(out["steps"]), float(out["step_length_s"]),
                      float(out["sim_end_s"]), int(out["departed"]), int(out["arrived"]),
-                     int(out["teleports"]))
+                     int(out["teleports"]), int(out["from_route"]))
 
 
 def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:
@@ -214,6 +216,7 @@ class _Miner:
         self.pull: dict[str, tuple[int, float, str]] = {}
         self.depart: dict[str, float] = {}
         self.arrival: dict[str, float] = {}
+        self.from_route = 0
 
     def _link(self, a: str, b: str) -> tuple[str, bool] | None:
         """(dir, signalised) of the connection from lane ``a`` to lane ``b`` (or, if that
@@ -331,8 +334,9 @@ class _Miner:
         if i is None or j >= len(route) or route[j] != _edge(b):
             return  # not along its route (rerouted in the same step): nothing known
         for x, y in zip(route[i:j], route[i + 1:j + 1], strict=True):
-            link = self._link(a, b) if (x, y) == (ea, _edge(b)) else self._edge_link(x, y)
+            link = self._edge_link(x, y)
             if link is not None:
+                self.from_route += 1
                 self._turn(vid, link, x, begin, t)
 
     def _turn(self, vid: str, link: tuple[str, bool], from_edge: str, begin: float,
@@ -419,4 +423,5 @@ def mine_in_child(config: str, seed: int) -> dict[str, np.ndarray]:
         "steps": np.asarray(steps), "step_length_s": np.asarray(dt),
         "sim_end_s": np.asarray(t), "departed": np.asarray(len(miner.depart)),
         "arrived": np.asarray(len(miner.arrival)), "teleports": np.asarray(teleports),
+        "from_route": np.asarray(miner.from_route),
     }

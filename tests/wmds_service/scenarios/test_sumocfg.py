@@ -122,6 +122,26 @@ def test_mining_finds_every_turn_of_the_random_network_routes(
     assert sig == {True, False}  # tls.guess: some junctions have lights, some not
 
 
+
+def test_mining_over_edges_a_step_skips(tmp_path: Path) -> None:
+    """A grid of 16 m edges run at the config's 1.5 s step: vehicles cross whole edges and
+    junctions within one step; the connections in between come from their routes and the
+    turns still match the routes read with sumolib (collisions only warned and no
+    teleports, so every route is driven as written)."""
+    scn = generate_scenario(tmp_path, network="grid", size=6, seed=5, end_s=150.0,
+                            period_s=1.5, tls="all", spacing_m=30.0)
+    scn.config.write_text(scn.config.read_text().replace(
+        '<time><begin value="0"/></time>',
+        '<time><begin value="0"/><step-length value="1.5"/></time>').replace(
+        '<time-to-teleport value="-1"/>',
+        '<time-to-teleport value="-1"/><collision.action value="warn"/>'))
+    run = mining.mine_run(scn.config, seed=0)
+    assert run.step_length_s == 1.5 and run.teleports == 0
+    assert run.from_route > 5  # the route's edges were needed
+    total = _compare(scn, run.rows)
+    assert total["left-turn"] > 50 and total["right-turn"] > 50 and total["u-turn"] > 0
+
+
 def _pick(rows: list[mining.Maneuver], kind: str) -> mining.Maneuver:
     # the first of the kind whose vehicle drives on for the run-out after it
     for m in rows:
