@@ -26,11 +26,11 @@ on departure (nothing else is read every step); per step the mining looks at wha
   is within :data:`TLS_AHEAD_M` ahead. Lane, speed and stop state are the per-step
   subscription.
 * **Pull-outs** (``pull-out``): a vehicle that departs at a stop (a parking area or a
-  roadside stop: at departure its next scheduled stop is on its lane and its position is
+  roadside stop: at departure its next scheduled stop is on its edge and its position is
   within the stop's extent, as ``departPos="stop"`` puts it) or with a non-zero lateral
   position. The window is from the first step it is no longer stopped (after the stop's
   duration; for a lateral start: from the departure) to the first step at
-  :data:`PULL_OUT_DONE_M_S`; ``junction`` is the junction ahead.
+  :data:`PULL_OUT_DONE_M_S`; ``junction`` is the to-junction of the edge it is on then.
 
 Rows are sorted by ``(begin_s, vehicle, kind)``; their position in that list is the
 ``index`` that ``wmds run --sumo-config ... --maneuver INDEX`` takes.
