@@ -19,7 +19,7 @@ description):
 The step length is the config's own ``step-length`` (SUMO's default
 :data:`DEFAULT_STEP_LENGTH_S` if it sets none), passed on explicitly so that the value used
 is the value reported. It is not forced to the library scenarios' 0.05 s: a city of
-thousands of vehicles costs SUMO about 13 times more at 0.05 s than at 1 s
+thousands of vehicles costs SUMO 7 times more at 0.05 s than at 0.5 s
 (``benchmarks/results/bench_city.md``), a mined window is only the same traffic when the ego
 is run at the step it was mined at (:mod:`.maneuvers` uses the same command), and the speed
 filter (a Gaussian of 0.25 s on the piecewise-linear speed) gives turn references within the
