@@ -237,6 +237,86 @@ def _wheel_vx(xs: FloatArray, pp: FloatArray) -> FloatArray:
     return out
 
 
+def component_times(ref: Any, st: Any, plant: Any, control: Any, repeats: int
+                    ) -> tuple[dict[str, float], float]:
+    """µs per step of the tire (3 calls), motion control and plant, each replayed in a
+    compiled loop over the inputs recorded from a float64 run of the same configuration (so
+    that the replays retrace it exactly); and µs per tire call. Best of ``repeats``."""
+    from plant.layout import U, X, Y
+    from plant.model import PLANT_WORK
+    from wmds_service.control.closed_loop import CW
+    from wmds_service.control.layout import D
+    from wmds_service.simulation import build_loop, reference_array, sensor_noise, simulate
+
+    full = simulate(ref, st, plant, control, record_dtype=np.float64)
+    n = full.n_steps
+    loop = build_loop(ref, st, plant, control)  # what simulate() ran on
+    pp, tp, cv = loop.plant_vector, loop.tire_vector, loop.control_vector
+    xs = np.ascontiguousarray(full.states)
+    us = np.ascontiguousarray(full.inputs)
+    ys = np.ascontiguousarray(full.outputs)
+    noise = sensor_noise(plant, n)
+    refs = reference_array(ref)
+    y_meas = np.vstack([loop.y0[None, :], ys[:-1]])
+    cs0 = loop.cs0
+
+    fz = np.ascontiguousarray(ys[:, Y.FZ:Y.FZ + 3]).ravel()
+    kappa = np.ascontiguousarray(ys[:, Y.KAPPA:Y.KAPPA + 3]).ravel()
+    alpha = np.ascontiguousarray(ys[:, Y.ALPHA:Y.ALPHA + 3]).ravel()
+    vx = np.ascontiguousarray(_wheel_vx(xs[:-1], pp)).ravel()
+    contact = fz > 0.0  # the plant calls the tire only for a wheel on the ground
+    fz, kappa, alpha, vx = fz[contact], kappa[contact], alpha[contact], vx[contact]
+
+    def tire() -> float:
+        return _tire_loop(tp, fz, kappa, alpha, vx)
+
+    def plant_only() -> float:
+        return _plant_loop(xs, us, noise, pp, tp, np.empty(X.N), np.empty(Y.N),
+                           np.empty(PLANT_WORK))
+
+    def controller_only() -> float:
+        cs = np.empty((2, cs0.shape[0]))
+        cs[0] = cs0
+        return _controller_loop(cs, y_meas, xs, refs, cv, tp, np.empty(U.N), np.empty(D.N),
+                                np.empty(CW.N))
+
+    for fn in (tire, plant_only, controller_only):
+        fn()  # compile / cache load of the helper, not timed
+    tire_s, _, _ = _best(tire, repeats)
+    plant_s, _, _ = _best(plant_only, repeats)
+    mc_s, _, _ = _best(controller_only, repeats)
+    us_tire_call = tire_s / max(1, fz.shape[0]) * 1e6
+    return {"tire": us_tire_call * TIRE_CALLS_PER_STEP, "motion_control": mc_s / n * 1e6,
+            "plant": plant_s / n * 1e6}, us_tire_call
+
+
+def artifact_times(result: Any, limit_m: float | None, plots: bool) -> dict[str, Any]:
+    """Seconds of the metrics, the MCAP (and its bytes) and, with ``plots``, the plots
+    (matplotlib imported before the clock starts) of ``result``; not best-of."""
+    from wmds_service.metrics import compute_metrics
+    from wmds_service.outputs import write_mcap
+    from wmds_service.plots import write_plots
+
+    t0 = time.perf_counter()
+    compute_metrics(result, overrides={}, limit_m=limit_m)
+    out: dict[str, Any] = {"metrics_s": time.perf_counter() - t0, "plots_s": None}
+    with tempfile.TemporaryDirectory(prefix="wmds-bench-") as tmp:
+        t0 = time.perf_counter()
+        path = write_mcap(result, Path(tmp))
+        out["mcap_s"] = time.perf_counter() - t0
+        out["mcap_bytes"] = int(path.stat().st_size)
+        if plots:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot  # noqa: F401  (import time is not plotting time)
+
+            t0 = time.perf_counter()
+            write_plots(result, Path(tmp))
+            out["plots_s"] = time.perf_counter() - t0
+    return out
+
+
 def run_bench(
     scenario: str = "horizontal8", setup: str = "dynCLC", *, duration_s: float | None = None,
     params: Mapping[str, Any] | None = None, repeats: int = 3, cpu: int | None = 0,
@@ -277,16 +357,10 @@ def run_bench(
     rss_info = (peak_rss_of_run(scenario, setup, duration_s, params, artifacts=plots)
                 if rss else {})
 
-    from plant.layout import U, X, Y
-    from plant.model import PLANT_WORK
-    from wmds_service.control.closed_loop import CW, run_chunk
-    from wmds_service.control.layout import D
+    from wmds_service.control.closed_loop import run_chunk
     from wmds_service.control.params import get_setup
-    from wmds_service.metrics import compute_metrics
-    from wmds_service.outputs import write_mcap
-    from wmds_service.plots import write_plots
     from wmds_service.runner import job_reference, prepare_job
-    from wmds_service.simulation import build_loop, reference_array, sensor_noise, simulate
+    from wmds_service.simulation import simulate
 
     job = prepare_job(scenario, setup, duration_s, params)
     ref = job_reference(job)
@@ -305,65 +379,9 @@ def run_bench(
     n = result.n_steps
     sim_s = n * plant.solver.dt_s
 
-    # ---- components over the run's recorded inputs (a float64 record of the same run, so
-    # that the replays retrace it exactly)
-    full = simulate(ref, st, plant, control, record_dtype=np.float64)
-    loop = build_loop(ref, st, plant, control)  # what simulate() ran on
-    pp, tp, cv = loop.plant_vector, loop.tire_vector, loop.control_vector
-    xs = np.ascontiguousarray(full.states)
-    us = np.ascontiguousarray(full.inputs)
-    ys = np.ascontiguousarray(full.outputs)
-    noise = sensor_noise(plant, n)
-    refs = reference_array(ref)
-    y_meas = np.vstack([loop.y0[None, :], ys[:-1]])
-    cs0 = loop.cs0
-
-    fz = np.ascontiguousarray(ys[:, Y.FZ:Y.FZ + 3]).ravel()
-    kappa = np.ascontiguousarray(ys[:, Y.KAPPA:Y.KAPPA + 3]).ravel()
-    alpha = np.ascontiguousarray(ys[:, Y.ALPHA:Y.ALPHA + 3]).ravel()
-    vx = np.ascontiguousarray(_wheel_vx(xs[:-1], pp)).ravel()
-    contact = fz > 0.0  # the plant calls the tire only for a wheel on the ground
-    fz, kappa, alpha, vx = fz[contact], kappa[contact], alpha[contact], vx[contact]
-
-    def tire() -> float:
-        return _tire_loop(tp, fz, kappa, alpha, vx)
-
-    def plant_only() -> float:
-        return _plant_loop(xs, us, noise, pp, tp, np.empty(X.N), np.empty(Y.N),
-                           np.empty(PLANT_WORK))
-
-    def controller_only() -> float:
-        cs = np.empty((2, cs0.shape[0]))
-        cs[0] = cs0
-        return _controller_loop(cs, y_meas, xs, refs, cv, tp, np.empty(U.N), np.empty(D.N),
-                                np.empty(CW.N))
-
-    for fn in (tire, plant_only, controller_only):
-        fn()  # compile / cache load of the helper, not timed
-    tire_s, _, _ = _best(tire, repeats)
-    plant_s, _, _ = _best(plant_only, repeats)
-    mc_s, _, _ = _best(controller_only, repeats)
-    us_tire_call = tire_s / max(1, fz.shape[0]) * 1e6
-
-    # ---- outside the timed part: metrics, MCAP, plots
-    t0 = time.perf_counter()
-    compute_metrics(result, overrides={}, limit_m=job.workspace_limit_m)
-    metrics_s = time.perf_counter() - t0
-    plots_s = None
-    with tempfile.TemporaryDirectory(prefix="wmds-bench-") as tmp:
-        t0 = time.perf_counter()
-        path = write_mcap(result, Path(tmp))
-        mcap_s = time.perf_counter() - t0
-        mcap_bytes = path.stat().st_size
-        if plots:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot  # noqa: F401  (import time is not plotting time)
-
-            t0 = time.perf_counter()
-            write_plots(result, Path(tmp))
-            plots_s = time.perf_counter() - t0
+    us_per_step, us_tire_call = component_times(ref, st, plant, control, repeats)
+    us_per_step["loop"] = wall_s / n * 1e6
+    artifacts = artifact_times(result, job.workspace_limit_m, plots)
 
     out: dict[str, Any] = {
         "scenario": scenario,
@@ -383,17 +401,9 @@ def run_bench(
         "realtime_factor_cpu": sim_s / cpu_s if cpu_s > 0.0 else None,
         "compile_s": compile_s,
         "compile_cache_hit": cache_hit,
-        "us_per_step": {
-            "tire": us_tire_call * TIRE_CALLS_PER_STEP,
-            "motion_control": mc_s / n * 1e6,
-            "plant": plant_s / n * 1e6,
-            "loop": wall_s / n * 1e6,
-        },
+        "us_per_step": us_per_step,
         "us_per_tire_call": us_tire_call,
-        "metrics_s": metrics_s,
-        "mcap_s": mcap_s,
-        "mcap_bytes": int(mcap_bytes),
-        "plots_s": plots_s,
+        **artifacts,
         "peak_rss_mb": None,
         "peak_rss_limit_mb": RSS_LIMIT_MB,
         "python": platform.python_version(),
