@@ -42,8 +42,9 @@ def pi_rejection(
     ``mc.low_speed_m_s`` the base has no lateral authority (no slip without motion), so they
     leak toward zero (time constant :data:`STANDSTILL_LEAK_S` at standstill) instead of
     winding up; with washout on, the ax, ay integral gains also scale with speed below
-    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle). Returns the commands (ax, ay
-    [m/s²], yaw acceleration [rad/s²]) to MC.
+    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle), and all three stop and leak
+    while the wheels re-align (:func:`realign_gate`). Returns the commands (ax, ay [m/s²], yaw
+    acceleration [rad/s²]) to MC.
     """
     dt = c[C.DT]
     ex = cs[CS.AX_DEM_PREV] - y_meas[Y.IMU_AX]
@@ -61,14 +62,40 @@ def pi_rejection(
     ks = 1.0
     if c[C.WO_ON] != 0.0 and speed < c[C.KI_V_FULL]:
         ks = speed / c[C.KI_V_FULL]
-    ix = min(max(leak * cs[CS.I_AX] + ks * c[C.KI_AX] * ex * dt, -lim_a), lim_a)
-    iy = min(max(leak * cs[CS.I_AY] + ks * c[C.KI_AY] * ey * dt, -lim_a), lim_a)
-    iz = min(max(leak * cs[CS.I_YAW] + c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
+    kz = 1.0
+    leak_g = leak
+    if c[C.WO_ON] != 0.0 and c[C.REALIGN_RAD] > 0.0:
+        gate = realign_gate(cs[CS.STEER_MIS], c[C.REALIGN_RAD])
+        ks *= gate
+        kz = gate
+        if c[C.REALIGN_LEAK_S] > 0.0:
+            leak_g = leak - (1.0 - gate) * dt / c[C.REALIGN_LEAK_S]
+    ix = min(max(leak_g * cs[CS.I_AX] + ks * c[C.KI_AX] * ex * dt, -lim_a), lim_a)
+    iy = min(max(leak_g * cs[CS.I_AY] + ks * c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+    iz = min(max(leak_g * cs[CS.I_YAW] + kz * c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
     cs_new[CS.I_AX] = ix
     cs_new[CS.I_AY] = iy
     cs_new[CS.I_YAW] = iz
     return (ax_dem + (c[C.KP_AX] * ex + ix), ay_dem + (c[C.KP_AY] * ey + iy),
             yaw_dem + (c[C.KP_YAW] * ez + iz))
+
+
+@inline_kernel
+def realign_gate(mis: float, angle: float) -> float:
+    """The PI integrators' gain factor while the wheels re-align (issue #11, washout on):
+    1 - smoothstep(``mis`` / ``angle``), ``mis`` [rad] the largest angle between a wheel's
+    steer target and its measured steer angle (the previous step's, ``D.STEER_MIS``),
+    ``angle`` = ``pi.realign_angle_rad``.
+
+    While a wheel turns toward a new target its force points elsewhere than the allocation
+    asked: the acceleration error is the re-alignment's, not a disturbance, and what the
+    integrators gathered from it they would release as a jolt once the wheels arrive.
+    Measured (sumo-u-turn, gains unscheduled): re-aligning wheels at the drive-offs
+    0.3-1.2 rad, wheels following their velocity or holding at a crawl 0.001-0.04 rad."""
+    t = mis / angle
+    if t >= 1.0:
+        return 0.0
+    return 1.0 - t * t * (3.0 - 2.0 * t)
 
 
 @inline_kernel

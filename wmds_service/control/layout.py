@@ -99,7 +99,8 @@ class CS(IntEnum):
     ALLOC_NU = 39  # previous equal-utilisation multipliers (39..41), allocation Newton start
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
-    N = 114
+    STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
+    N = 115
 
 
 class D(IntEnum):
@@ -120,7 +121,8 @@ class D(IntEnum):
     VX_EST = 18  # m/s, CG velocity the controller used (its state source), earth frame
     VY_EST = 19
     PSI_EST = 20  # rad, heading the controller used
-    N = 21
+    STEER_MIS = 21  # rad, the wheels' re-alignment still to go: max_i |steer target - measured|
+    N = 22
 
 
 class C(IntEnum):
@@ -188,4 +190,6 @@ class C(IntEnum):
     STEER_JERK = 71  # m/s^3, washout on: steer demand force-rate bound m j per wheel (0: off)
     SIGMA_Y = 72  # m, lateral relaxation length of the tire (the steer bound's slip lag)
     MCA_MODE = 73  # 0 classical (tilt coordination + washout), 1 model-predictive (McaMode)
-    N = 74
+    REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
+    REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
+    N = 76

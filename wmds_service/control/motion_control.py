@@ -235,9 +235,10 @@ def bounded_steer_step(step: float, f_rate: float, f_mag: float, speed: float, f
 def wheel_command(
     c: NDArray[np.float64], tp: NDArray[np.float64], vx: float, vy: float, fx: float,
     fy: float, fz: float, ws: NDArray[np.float64], ws_new: NDArray[np.float64],
-) -> tuple[float, float, float]:
-    """Steer demand [rad, unwrapped near the previous one], hub torque [N m] (eq. 1) and the
-    slip angle [rad] of one wheel.
+) -> tuple[float, float, float, float]:
+    """Steer demand [rad, unwrapped near the previous one], hub torque [N m] (eq. 1), the
+    slip angle [rad] of one wheel and its steer target [rad] (eq. 7/8 or the standstill blend,
+    before the crawl bound ``mc.steer_jerk_limit_m_s3``).
 
     Parameters
     ----------
@@ -309,7 +310,7 @@ def wheel_command(
     ws_new[WS.DELTA_DEM] = delta_dem
     ws_new[WS.ALPHA_PREV] = alpha * w
     ws_new[WS.KAPPA_PREV] = kappa
-    return delta_dem, f_long * c[C.R_WHEEL], alpha * w  # eq. (1)
+    return delta_dem, f_long * c[C.R_WHEEL], alpha * w, target  # eq. (1)
 
 
 @inline_kernel
@@ -386,15 +387,17 @@ def motion_control_step(
     vxp = vxb + tau * axv
     vyp = vyb + tau * ayv
     rp = yaw_rate + tau * yaw_cmd
+    mis = 0.0  # the re-alignment still to go: the largest |target - measured steer angle|
     for i in range(3):
         wx = c[C.WHEEL_X + i]
         wy = c[C.WHEEL_Y + i]
         vwx = vxp - rp * wy
         vwy = vyp + rp * wx
         b = CS.WHEEL + i * WS.N
-        delta_dem, torque, alpha = wheel_command(
+        delta_dem, torque, alpha, target = wheel_command(
             c, tp, vwx, vwy, f[2 * i], f[2 * i + 1], fz[i], cs[b:b + WS.N],
             cs_new[b:b + WS.N])
+        mis = max(mis, abs(wrap_pi(target - y_meas[Y.STEER_ANGLE + i])))
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy
@@ -407,4 +410,6 @@ def motion_control_step(
         d[D.SLIP_DEM + i] = alpha
         d[D.FZ_EST + i] = fz[i]
         d[D.F_DEM + i] = math.hypot(f[2 * i], f[2 * i + 1])
+    d[D.STEER_MIS] = mis
+    cs_new[CS.STEER_MIS] = mis
     return util

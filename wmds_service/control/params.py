@@ -133,7 +133,9 @@ class PI:
     ki_yaw_1_s: float = 8.0
     integrator_limit_m_s2: float = 4.0
     integrator_limit_rad_s2: float = 2.0
-    ki_full_speed_m_s: float = 2.0
+    ki_full_speed_m_s: float = 3.0
+    realign_angle_rad: float = 0.1
+    realign_leak_s: float = 0.5
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -385,6 +387,8 @@ def build_control_vector(
     c[C.ILIM_A] = pi.integrator_limit_m_s2
     c[C.ILIM_YAW] = pi.integrator_limit_rad_s2
     c[C.KI_V_FULL] = pi.ki_full_speed_m_s
+    c[C.REALIGN_RAD] = pi.realign_angle_rad
+    c[C.REALIGN_LEAK_S] = pi.realign_leak_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3

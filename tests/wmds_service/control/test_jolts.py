@@ -202,7 +202,7 @@ def _wheel_at_rest(overrides: dict, f_dir: float) -> float:
     ws = np.zeros(WS.N)
     ws_new = ws.copy()
     f = 1200.0
-    delta, _, _ = wheel_command(c, tp, 0.0, 0.0, f * np.cos(f_dir), f * np.sin(f_dir), 4000.0,
+    delta, _, _, _ = wheel_command(c, tp, 0.0, 0.0, f * np.cos(f_dir), f * np.sin(f_dir), 4000.0,
                                 ws, ws_new)
     assert ws_new[WS.DELTA_DEM] == delta  # what the next step starts from
     return float(delta)

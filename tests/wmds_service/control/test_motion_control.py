@@ -57,7 +57,7 @@ def _wheel_command(
     ws = np.zeros(WS.N)
     ws[WS.DELTA_DEM] = delta_now
     ws_new = ws.copy()
-    delta, torque, alpha = wheel_command(c, load_plant_tire(plant).as_array(), vx, vy, fx, fy,
+    delta, torque, alpha, _ = wheel_command(c, load_plant_tire(plant).as_array(), vx, vy, fx, fy,
                                          0.0, ws, ws_new)
     assert ws_new[WS.KAPPA_PREV] == 0.0  # the linear slip model
     assert ws_new[WS.DELTA_DEM] == delta and ws_new[WS.ALPHA_PREV] == alpha
