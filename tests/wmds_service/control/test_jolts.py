@@ -23,10 +23,12 @@ from wmds_service.scenarios.path_reference import jerk_magnitude
 from wmds_service.simulation import column
 
 
-def _step(speed: float, overrides: dict, imu_ax: float = 0.0, wheel_speed_delta: float = 0.0):
+def _step(speed: float, overrides: dict, imu_ax: float = 0.0, wheel_speed_delta: float = 0.0,
+          cs_set: dict | None = None, steer_meas: tuple[float, float, float] | None = None):
     """One dynCLC controller step at platform speed ``speed`` along x (ideal state source),
-    with the previous ax demand 1 m/s^2 and the IMU reading ``imu_ax``. Returns (cs_new, u, c,
-    fz estimates)."""
+    with the previous ax demand 1 m/s^2 and the IMU reading ``imu_ax``; ``cs_set`` overrides
+    controller-state entries, ``steer_meas`` the measured steer angles. Returns (cs_new, u, c,
+    diagnostics, x)."""
     plant = load_plant_params()
     control = load_control_params(overrides={"mc.state_source": 1, **overrides})
     c = build_control_vector(control, plant, get_setup("dynCLC"),
@@ -35,8 +37,13 @@ def _step(speed: float, overrides: dict, imu_ax: float = 0.0, wheel_speed_delta:
     x = initial_state(plant, speed_m_s=speed)
     cs = initial_controller_state(x, c)
     cs[CS.AX_DEM_PREV] = 1.0
+    for k, v in (cs_set or {}).items():
+        cs[k] = v
     y = initial_outputs(x)
     y[Y.IMU_AX] = imu_ax
+    if steer_meas is not None:
+        for i in range(3):
+            y[Y.STEER_ANGLE + i] = steer_meas[i]
     for i in range(3):
         y[Y.WHEEL_SPEED + i] += wheel_speed_delta
     ref = np.zeros(REF.N)
@@ -79,6 +86,11 @@ def test_spin_damping_torque_is_linear_in_the_measured_slip_velocity(speed: floa
         assert np.array_equal(u0[:3], u1[:3])
 
 
+# the state before the jolt work: every crawl measure of issue #11 off
+BEFORE = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_limit_m_s3": 0,
+          "pi.realign_angle_rad": 0}
+
+
 def _driver_jerk(scenario: str, params: dict | None = None):
     result, metrics = run_job(prepare_job(scenario, "dynCLC", params=params))
     ax, ay, _ = result.perceived()
@@ -95,56 +107,48 @@ def test_drive_off_jerk_within_bound_on_left_turn() -> None:
     assert float(np.percentile(j, 99.0)) <= 2.0 * ref_p99 + 1.0
 
 
+def _hf_rms(r, a: float, b: float) -> float:
+    """RMS over a <= t < b of the > 10 Hz part of the driver's ax, ay: a zero-phase 4th-order
+    Butterworth high-pass over the whole run (an FFT of the window alone measures the jump
+    between the window's ends, 0.05-0.07 m/s^2 here, not ringing)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, 10.0, "highpass", fs=1.0 / (r.t_s[1] - r.t_s[0]), output="sos")
+    sel = (r.t_s >= a) & (r.t_s < b)
+    ax, ay, _ = r.perceived()
+    hx = sosfiltfilt(sos, ax)[sel]
+    hy = sosfiltfilt(sos, ay)[sel]
+    return float(np.sqrt(np.mean(hx * hx + hy * hy)))
+
+
+def _iy_swing(r, a: float, b: float) -> float:
+    sel = (r.t_s >= a) & (r.t_s < b)
+    iy = column(r.diagnostics, D.AY_CMD) - column(r.diagnostics, D.AY_DEM)
+    return float(np.ptp(iy[sel]))
+
+
 def test_no_ringing_on_roundabout_after_the_fix() -> None:
     """hwenv-roundabout 15-18 s and 23-30 s, where the PI limit cycle and the spin/tread
-    ringing were: with both fixes the high-frequency (> 10 Hz) part of the driver's ax, ay
-    (RMS) and the ay integrator's peak-to-peak swing are smaller than with both switched
-    off (the state before the fix)."""
-    # the state before the jolt work: every crawl measure off (the steer bound too)
-    off = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_limit_m_s3": 0}
+    ringing were: with the crawl measures the high-frequency (> 10 Hz) part of the driver's
+    ax, ay (RMS) is far below the state before the fix (every measure off)."""
     r_on, _, _ = _driver_jerk("hwenv-roundabout")
-    r_off, _, _ = _driver_jerk("hwenv-roundabout", off)
-
-    def hf_rms(r, a, b):
-        t = r.t_s
-        sel = (t >= a) & (t < b)
-        ax, ay, _ = r.perceived()
-        out = 0.0
-        for s in (ax[sel], ay[sel]):
-            spec = np.fft.rfft(s - s.mean())
-            f = np.fft.rfftfreq(s.shape[0], t[1] - t[0])
-            spec[f < 10.0] = 0.0
-            out += float(np.mean(np.fft.irfft(spec, s.shape[0]) ** 2))
-        return np.sqrt(out)
-
-    def iy_swing(r, a, b):
-        sel = (r.t_s >= a) & (r.t_s < b)
-        iy = column(r.diagnostics, D.AY_CMD) - column(r.diagnostics, D.AY_DEM)
-        return float(np.ptp(iy[sel]))
-
-    # measured: 15-18 s 0.053 vs 0.085 m/s^2 (the ringing between the drive-offs), 23-30 s
-    # 0.007 vs 0.172 (the limit cycle); ay integrator swing 1.27 vs 2.10, 0.67 vs 1.47 m/s^2
-    for (a, b), factor in (((15.0, 18.0), 1.5), ((23.0, 30.0), 10.0)):
-        assert hf_rms(r_on, a, b) * factor < hf_rms(r_off, a, b)
+    r_off, _, _ = _driver_jerk("hwenv-roundabout", BEFORE)
+    # measured: 15-18 s 0.0013 vs 0.054 m/s^2 (the ringing between the drive-offs), 23-30 s
+    # 0.0003 vs 0.172 (the limit cycle); the defaults before the re-alignment gate 0.0021, 0.0002
+    for a, b in ((15.0, 18.0), (23.0, 30.0)):
+        assert _hf_rms(r_on, a, b) * 10.0 < _hf_rms(r_off, a, b)
     assert np.isfinite(column(r_on.states, X.POS_X)).all()
 
 
 @pytest.mark.xfail(strict=True, reason="the steer bound (mc.steer_jerk_limit_m_s3) slows the "
-                   "re-alignment and the ay integrator swings more: measured 15-18 s 1.65 "
-                   "m/s^2 with it, 1.27 without, 2.10 with every crawl measure off; 23-30 s "
-                   "0.95, 0.67, 1.47 (the driver's jerk p99 is lower with it: 7.33 vs 9.62)")
+                   "re-alignment and the ay integrator swings more: measured 15-18 s 1.69 "
+                   "m/s^2 with the defaults, 2.10 with every crawl measure off; 23-30 s 0.97, "
+                   "1.47 (the driver's jerk p99 is lower with them: 4.33 vs 60.3)")
 def test_roundabout_ay_integrator_swing_between_the_drive_offs() -> None:
-    off = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_limit_m_s3": 0}
     r_on, _, _ = _driver_jerk("hwenv-roundabout")
-    r_off, _, _ = _driver_jerk("hwenv-roundabout", off)
-
-    def iy_swing(r, a, b):
-        sel = (r.t_s >= a) & (r.t_s < b)
-        iy = column(r.diagnostics, D.AY_CMD) - column(r.diagnostics, D.AY_DEM)
-        return float(np.ptp(iy[sel]))
-
+    r_off, _, _ = _driver_jerk("hwenv-roundabout", BEFORE)
     for a, b in ((15.0, 18.0), (23.0, 30.0)):
-        assert iy_swing(r_on, a, b) * 1.5 < iy_swing(r_off, a, b)
+        assert _iy_swing(r_on, a, b) * 1.5 < _iy_swing(r_off, a, b)
 
 
 # --- steer-demand bound at a crawl (mc.steer_jerk_limit_m_s3) -------------------------------
@@ -229,10 +233,99 @@ def test_full_scale_run_is_unchanged_by_the_steer_bound() -> None:
     assert np.array_equal(states(0.0), states(2.0))
 
 
-def test_steer_bound_brings_roundabout_jerk_within_the_target() -> None:
-    """hwenv-roundabout (dynCLC): measured jerk p99 7.33 m/s^3 with the bound, 9.62 without,
-    against 2 x reference + 1 = 7.97."""
-    result, j_on, metrics = _driver_jerk("hwenv-roundabout")
+def test_steer_bound_lowers_roundabout_jerk_and_intersection_yaw_error() -> None:
+    """What the steer bound still does with the re-alignment gate (before the gate it was what
+    brought hwenv-roundabout within the jerk target, 7.33 vs 9.62): measured roundabout jerk p99
+    4.33 m/s^3 with it, 5.72 without (target 7.97); hwenv-intersection RMS yaw-acceleration
+    error 0.4286 with it, 0.4756 without (0.4282 before the jolt work)."""
+    _, j_on, metrics = _driver_jerk("hwenv-roundabout")
     _, j_off, _ = _driver_jerk("hwenv-roundabout", {"mc.steer_jerk_limit_m_s3": 0.0})
     target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
+    p_on, p_off = float(np.percentile(j_on, 99.0)), float(np.percentile(j_off, 99.0))
+    assert p_on <= target and p_on < 0.9 * p_off
+    _, _, m_on = _driver_jerk("hwenv-intersection")
+    _, _, m_off = _driver_jerk("hwenv-intersection", {"mc.steer_jerk_limit_m_s3": 0.0})
+    assert m_on["errors"]["yaw_acc"]["rms"] < 0.95 * m_off["errors"]["yaw_acc"]["rms"]
+
+
+# --- re-alignment gate of the PI integrators (pi.realign_angle_rad, pi.realign_leak_s) -------
+
+def test_realign_gate_is_one_minus_smoothstep_of_the_steer_gap() -> None:
+    from wmds_service.control.feedback import realign_gate
+
+    assert realign_gate(0.0, 0.1) == 1.0
+    assert realign_gate(0.05, 0.1) == pytest.approx(0.5, abs=1e-15)
+    assert realign_gate(0.025, 0.1) == pytest.approx(1.0 - (0.0625 * 3.0 - 2.0 * 0.015625),
+                                                     rel=1e-15)
+    assert realign_gate(0.1, 0.1) == 0.0 and realign_gate(1.3, 0.1) == 0.0
+    g = [realign_gate(m, 0.1) for m in np.linspace(0.0, 0.12, 25)]
+    assert all(a >= b for a, b in zip(g, g[1:], strict=False))
+
+
+@pytest.mark.parametrize("mis", [0.0, 0.03, 0.05, 0.2])
+def test_integrators_stop_and_leak_while_the_wheels_re_align(mis: float) -> None:
+    """With the previous step's steer gap ``mis``: each integrator i -> (leak - (1 - g) dt /
+    T_realign) i + g ks Ki e dt, g = 1 - smoothstep(mis / realign_angle), the yaw integrator
+    with g alone (no speed schedule); the standstill leak 1 - dt / 0.5 s (1 - v / v_low)."""
+    i0 = {CS.I_AX: 0.8, CS.I_AY: -0.6, CS.I_YAW: 0.4, CS.STEER_MIS: mis}
+    v = 1.0
+    cs_new, _, c, _, _ = _step(v, {"washout.enabled": 1, "tilt.enabled": 0}, cs_set=i0)
+    dt = c[C.DT]
+    t = min(mis / c[C.REALIGN_RAD], 1.0)
+    g = 1.0 - t * t * (3.0 - 2.0 * t)
+    ks = v / c[C.KI_V_FULL]
+    leak = 1.0 - dt / 0.5 * (1.0 - v / c[C.V_LOW]) - (1.0 - g) * dt / c[C.REALIGN_LEAK_S]
+    assert cs_new[CS.I_AX] == pytest.approx(leak * 0.8 + g * ks * c[C.KI_AX] * 1.0 * dt,
+                                            rel=1e-12)
+    assert cs_new[CS.I_AY] == pytest.approx(leak * -0.6, rel=1e-12)  # e_y = 0
+    assert cs_new[CS.I_YAW] == pytest.approx(leak * 0.4, rel=1e-12)  # e_yaw = 0
+    if mis >= c[C.REALIGN_RAD]:  # stopped: nothing integrates, every integrator shrinks
+        assert abs(cs_new[CS.I_AX]) < 0.8 and abs(cs_new[CS.I_YAW]) < 0.4
+
+
+def test_full_scale_integrators_ignore_the_steer_gap() -> None:
+    """Washout off (paper runs): the gate does not act, whatever the steer gap."""
+    i0 = {CS.I_AX: 0.8, CS.STEER_MIS: 0.5}
+    a, _, c, _, _ = _step(1.0, {"washout.enabled": 0, "tilt.enabled": 0}, cs_set=i0)
+    b, _, _, _, _ = _step(1.0, {"washout.enabled": 0, "tilt.enabled": 0},
+                          cs_set={**i0, CS.STEER_MIS: 0.0})
+    assert np.array_equal(a[[CS.I_AX, CS.I_AY, CS.I_YAW]], b[[CS.I_AX, CS.I_AY, CS.I_YAW]])
+    dt = c[C.DT]
+    leak = 1.0 - dt / 0.5 * (1.0 - 1.0 / c[C.V_LOW])
+    assert a[CS.I_AX] == pytest.approx(leak * 0.8 + c[C.KI_AX] * dt, rel=1e-12)
+
+
+def test_steer_gap_is_the_largest_target_minus_measured_angle() -> None:
+    """Rolling straight at 3 m/s, the washout braking along x: every wheel's target is 0
+    (eq. 8: velocity heading 0, no lateral force); with the encoders at 0.05, -0.2, 0.1 rad
+    the gap is 0.2 rad, recorded (D.STEER_MIS) and kept for the next step's PI."""
+    cs_new, _, _, d, _ = _step(3.0, {"washout.enabled": 1, "tilt.enabled": 0},
+                               steer_meas=(0.05, -0.2, 0.1))
+    assert d[D.STEER_MIS] == pytest.approx(0.2, abs=1e-12)
+    assert cs_new[CS.STEER_MIS] == d[D.STEER_MIS]
+
+
+def test_integrators_only_shrink_while_the_wheels_re_align_on_u_turn() -> None:
+    """sumo-u-turn (drive-offs from standstill): on every step whose previous steer gap is at
+    least pi.realign_angle_rad, no integrator grows (an exact property of the gate)."""
+    result, _ = run_job(prepare_job("sumo-u-turn", "dynCLC"))
+    c = result.control_params.pi
+    mis = column(result.diagnostics, D.STEER_MIS)
+    iy = column(result.diagnostics, D.AY_CMD) - column(result.diagnostics, D.AY_DEM)
+    ix = column(result.diagnostics, D.AX_CMD) - column(result.diagnostics, D.AX_DEM)
+    gated = np.flatnonzero(mis[:-1] >= c.realign_angle_rad) + 1
+    assert gated.size > 100  # the drive-offs re-align the wheels for > 0.1 s
+    for i in (ix, iy):
+        assert (np.abs(i[gated]) <= np.abs(i[gated - 1]) + 1e-6).all()  # float32 record
+
+
+def test_jerk_bound_on_intersection_needs_the_realign_gate() -> None:
+    """hwenv-intersection (dynCLC), the worst traffic scenario: measured jerk p99 6.47 m/s^3
+    with the gate, 14.5 without (the integrators gathered the re-alignments' error and
+    released it when the wheels arrived), against 2 x reference + 1 = 8.58."""
+    _, j_on, metrics = _driver_jerk("hwenv-intersection")
+    _, j_off, _ = _driver_jerk("hwenv-intersection", {"pi.realign_angle_rad": 0.0})
+    target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
     assert float(np.percentile(j_on, 99.0)) <= target < float(np.percentile(j_off, 99.0))
+    assert metrics["simulated"]["jerk_p99_abs"] == pytest.approx(
+        float(np.percentile(j_on, 99.0)), rel=1e-6)
