@@ -237,7 +237,7 @@ def test_steer_bound_lowers_roundabout_jerk_and_intersection_yaw_error() -> None
     """What the steer bound still does with the re-alignment gate (before the gate it was what
     brought hwenv-roundabout within the jerk target, 7.33 vs 9.62): measured roundabout jerk p99
     4.33 m/s^3 with it, 5.72 without (target 7.97); hwenv-intersection RMS yaw-acceleration
-    error 0.4286 with it, 0.4756 without (0.4282 before the jolt work)."""
+    error 0.4287 with it, 0.476 without (0.4282 before the jolt work)."""
     _, j_on, metrics = _driver_jerk("hwenv-roundabout")
     _, j_off, _ = _driver_jerk("hwenv-roundabout", {"mc.steer_jerk_limit_m_s3": 0.0})
     target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
