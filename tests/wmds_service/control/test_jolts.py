@@ -329,3 +329,15 @@ def test_jerk_bound_on_intersection_needs_the_realign_gate() -> None:
     assert float(np.percentile(j_on, 99.0)) <= target < float(np.percentile(j_off, 99.0))
     assert metrics["simulated"]["jerk_p99_abs"] == pytest.approx(
         float(np.percentile(j_on, 99.0)), rel=1e-6)
+
+
+def test_full_scale_run_is_unchanged_by_the_realign_gate() -> None:
+    """Washout off (paper §4 runs, horizontal8's default): bit-identical states with the
+    re-alignment gate and the speed schedule at their defaults and switched off."""
+    def states(params: dict) -> np.ndarray:
+        result, _ = run_job(prepare_job("horizontal8", "dynCLC", duration_s=8.0, params=params))
+        assert result.control_params.washout.enabled == 0
+        return np.asarray(result.states)
+
+    assert np.array_equal(states({}), states({"pi.realign_angle_rad": 0.0,
+                                              "pi.ki_full_speed_m_s": 0.0}))
