@@ -34,14 +34,24 @@ on departure (nothing else is read every step); per step the mining looks at wha
 
 Rows are sorted by ``(begin_s, vehicle, kind)``; their position in that list is the
 ``index`` that ``wmds run --sumo-config ... --maneuver INDEX`` takes.
+
+Cache: a mining run is stored as JSON under ``<cache>/mining/<key>.json`` (``<cache>`` as for
+the traffic references: ``$WMDS_CACHE_DIR``, else ``~/.cache/wmds``); the key is the SHA-256
+of the seed, the SUMO version, the code of the mining (:data:`MINING_FILES`) and the bytes of
+the configuration and of every file it names as an input
+(:func:`~.sumocfg_source.input_files`). ``wmds run --maneuver INDEX`` after ``wmds
+sumo-maneuvers`` (or a second mining of the same files) then costs no SUMO run.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +65,7 @@ from wmds_service.scenarios.sumocfg_source import (
     ConfigRun,
     check_config,
     from_child,
+    input_files,
     load_check,
     start_sumo,
     sumo_errors,
@@ -81,6 +92,11 @@ LEAD_IN_S = 5.0
 LEAD_OUT_S = 3.0
 #: The child-process target of the mining (:func:`mine_in_child`).
 MINE_TARGET = "wmds_service.scenarios.maneuvers:mine_in_child"
+_CACHE_FORMAT = "wmds-mining-1"
+_PACKAGE = Path(__file__).resolve().parents[1]
+#: The code a mining result depends on (paths below ``wmds_service/``), in the cache key.
+MINING_FILES = ("scenarios/maneuvers.py", "scenarios/sumocfg_source.py",
+                "processes/launcher.py", "processes/child.py")
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,9 +152,52 @@ class MiningRun:
     from_route: int
 
 
-def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
-    """Every maneuver of every vehicle of the scenario (one run in a child process), with
-    the run's figures.
+def mining_key(config: Path | str, seed: int) -> str:
+    """The cache key of a mining run (module docstring); a missing input counts as such."""
+    from wmds_service.scenarios.sumo_source import sumo_version
+
+    h = hashlib.sha256()
+    for part in (_CACHE_FORMAT, str(int(seed)), sumo_version()):
+        h.update(part.encode() + b"\0")
+    for fname in MINING_FILES:
+        h.update((_PACKAGE / fname).read_bytes() + b"\0")
+    for path in input_files(config):
+        h.update(path.name.encode() + b"\0")
+        h.update(path.read_bytes() if path.is_file() else b"(missing)")
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _store(run: MiningRun, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = asdict(run)
+    for row in data["rows"]:  # JSON has no NaN: a vehicle still driving at the end
+        if math.isnan(row["arrival_s"]):
+            row["arrival_s"] = None
+    fd, tmp = tempfile.mkstemp(prefix=".mining-", suffix=".json", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _fetch(path: Path) -> MiningRun | None:
+    try:
+        data = json.loads(path.read_text())
+        rows = [Maneuver(**{**r, "arrival_s": math.nan if r["arrival_s"] is None
+                            else float(r["arrival_s"])}) for r in data.pop("rows")]
+        return MiningRun(rows=rows, **data)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # unreadable or stale entry: mine again
+
+
+def mine_run(config: Path | str, seed: int = 0, *, use_cache: bool = True,
+             cache_dir: Path | str | None = None) -> MiningRun:
+    """Every maneuver of every vehicle of the scenario (one run in a child process, or the
+    cached result of the same inputs: module docstring), with the run's figures.
 
     Raises
     ------
@@ -147,7 +206,13 @@ def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
     ScenarioError
         SUMO failed while running.
     """
+    from wmds_service.scenarios.traffic import default_cache_dir
+
     path = check_config(config)
+    root = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    entry = root / "mining" / f"{mining_key(path, seed)}.json"
+    if use_cache and (cached := _fetch(entry)) is not None:
+        return cached
     load_check(path, seed)
     try:
         out = run_target(MINE_TARGET, {"config": str(path.resolve()), "seed": int(seed)},
@@ -160,9 +225,12 @@ def mine_run(config: Path | str, seed: int = 0) -> MiningRun:
                       out["arrival_s"].tolist(), strict=True))
     found = [Maneuver(i, v, k, b, e, j, bool(sig), d, a)
              for i, (b, v, k, e, j, sig, d, a) in enumerate(rows)]
-    return MiningRun(found, int(out["steps"]), float(out["step_length_s"]),
-                     float(out["sim_end_s"]), int(out["departed"]), int(out["arrived"]),
-                     int(out["teleports"]), int(out["from_route"]))
+    run = MiningRun(found, int(out["steps"]), float(out["step_length_s"]),
+                    float(out["sim_end_s"]), int(out["departed"]), int(out["arrived"]),
+                    int(out["teleports"]), int(out["from_route"]))
+    if use_cache:
+        _store(run, entry)
+    return run
 
 
 def mine(config: Path | str, seed: int = 0) -> list[Maneuver]:

@@ -170,6 +170,23 @@ def _option(root: ET.Element, name: str) -> str | None:
     return None
 
 
+#: The options of a configuration that name its input files.
+INPUT_OPTIONS = ("net-file", "route-files", "additional-files")
+
+
+def input_files(path: Path | str) -> list[Path]:
+    """The configuration and the files it names as inputs (``net-file``, ``route-files``,
+    ``additional-files``; comma or space separated, relative to the configuration's folder),
+    in that order."""
+    p = Path(path)
+    root = ET.parse(p).getroot()
+    out = [p]
+    for name in INPUT_OPTIONS:
+        for item in (_option(root, name) or "").replace(",", " ").split():
+            out.append(p.parent / item)
+    return out
+
+
 def config_options(path: Path | str) -> dict[str, str | None]:
     """The config's own values of the options a run overrides (None: not set)."""
     root = ET.parse(Path(path)).getroot()

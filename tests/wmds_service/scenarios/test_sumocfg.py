@@ -515,3 +515,48 @@ def test_window_outside_the_drive_names_field_and_valid_range(
     code, err = _cli(capsys, "sumo-maneuvers", str(grid.config), "--kind", "left,stop")
     assert code == 2 and "unknown maneuver kind 'left'" in err and "right-turn" in err
     assert not (tmp_path / "o").exists()
+
+
+# -- the mining cache ---------------------------------------------------------------------
+
+
+def _dump(run: mining.MiningRun) -> str:
+    import dataclasses
+    import json
+
+    return json.dumps(dataclasses.asdict(run))  # NaN arrivals compare equal as text
+
+
+def test_mining_is_cached_by_the_files_it_reads(grid: GeneratedScenario, tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+
+    cache = tmp_path / "cache"
+    first = mining.mine_run(grid.config, cache_dir=cache)
+    (entry,) = (cache / "mining").glob("*.json")
+    assert [m.row() for m in first.rows] == [m.row() for m in mining.mine(grid.config)]
+
+    def no_sumo(*_a: object, **_k: object) -> None:
+        raise AssertionError("SUMO ran although the inputs are unchanged")
+
+    with monkeypatch.context() as m:  # the same files and seed: no SUMO run at all
+        m.setattr(mining, "run_target", no_sumo)
+        m.setattr(mining, "load_check", no_sumo)
+        assert _dump(mining.mine_run(grid.config, cache_dir=cache)) == _dump(first)
+        entry.write_text("{not json")  # a damaged entry is mined again, not trusted
+        with pytest.raises(AssertionError, match="SUMO ran"):
+            mining.mine_run(grid.config, cache_dir=cache)
+    assert _dump(mining.mine_run(grid.config, cache_dir=cache)) == _dump(first)
+
+    # a copy with one vehicle less in its routes: another key, mined again
+    copy = tmp_path / "copy"
+    shutil.copytree(grid.config.parent, copy)
+    routes = copy / grid.routes.name
+    text = routes.read_text()
+    start = text.index("<vehicle ")
+    routes.write_text(text[:start] + text[text.index("</vehicle>", start) + 10:])
+    other = mining.mine_run(copy / grid.config.name, cache_dir=cache)
+    assert len(list((cache / "mining").glob("*.json"))) == 2
+    assert other.departed == first.departed - 1
+    assert mining.mining_key(copy / grid.config.name, 0) != mining.mining_key(grid.config, 0)
+    assert mining.mining_key(grid.config, 1) != mining.mining_key(grid.config, 0)  # the seed
