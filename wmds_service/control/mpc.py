@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plant._jit import kernel
 from plant.layout import X, Y
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
@@ -63,6 +64,10 @@ NX = 14  # p(2) v(2) a(2) theta(2) w(2) z_x(2) z_y(2)
 NU = 4  # j(2) u(2)
 IP, IV, IA, ITH, IW, IZX, IZY = 0, 2, 4, 6, 8, 10, 12
 OCTAGON = 8  # faces of the acceleration / jerk polygons
+# OSQP adapts its step size rho every this many iterations. Its default (0) times the
+# adaptation by the measured setup time, so the iterates depend on the machine's load: a
+# fixed count keeps runs deterministic (a multiple of check_termination = 5)
+ADAPTIVE_RHO_INTERVAL = 25
 
 
 @dataclass(frozen=True, slots=True)
@@ -121,6 +126,24 @@ def _octagon() -> tuple[FloatArray, float]:
     return np.column_stack((np.cos(ang), np.sin(ang))), math.cos(math.pi / OCTAGON)
 
 
+def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:
+    """Loop steps per MPC stage: the first ``mca.step_s``, each next one ``mca.stage_growth``
+    times longer (rounded to whole steps), until ``mca.horizon_s`` is covered; a remainder
+    shorter than half the next stage joins the last one."""
+    m = control.mca
+    total = max(2, int(round(m.horizon_s / dt_s)))
+    out: list[int] = []
+    h = m.step_s
+    while sum(out) < total:
+        k = max(1, int(round(h / dt_s)))
+        rest = total - sum(out)
+        if k >= rest or rest - k < 0.5 * k * m.stage_growth:
+            k = rest
+        out.append(k)
+        h *= m.stage_growth
+    return np.asarray(out, dtype=np.int64)
+
+
 def _distribution(times_s: list[float]) -> dict[str, float]:
     """mean, p50, p90, p99, max [ms] of a list of durations [s] (zeros when empty)."""
     t = np.asarray(times_s, dtype=np.float64) * 1e3
@@ -145,10 +168,11 @@ class MpcStats:
     slack_max_m: float = 0.0
 
     def as_dict(self, preview: bool, period_s: float, step_s: float, horizon_n: int,
-                limits: PlatformLimits) -> dict[str, Any]:
+                limits: PlatformLimits, solver: str = "osqp") -> dict[str, Any]:
         return {
-            "mode": "mpc", "preview": preview, "solve_period_s": period_s, "step_s": step_s,
-            "horizon_steps": horizon_n, "solves": self.solves, "solved": self.solved,
+            "mode": "mpc", "solver": solver, "preview": preview, "solve_period_s": period_s,
+            "step_s": step_s, "horizon_steps": horizon_n, "solves": self.solves,
+            "solved": self.solved,
             "fallback_shifted": self.fallback_shifted,
             "fallback_classical": self.fallback_classical,
             "solve_time_ms": _distribution(self.solve_times_s),
@@ -168,6 +192,153 @@ def vehicle_specific_force(reference: Any) -> FloatArray:
         np.asarray(reference.ay_m_s2, dtype=np.float64) + g * np.sin(reference.roll_rad)))
 
 
+@kernel
+def apply_plan(refs: FloatArray, k0: int, k1: int, jerk_x: float, jerk_y: float,
+               uacc_x: float, uacc_y: float, a: FloatArray, th: FloatArray, w: FloatArray,
+               a_lim: float, acc_max: float, rate_max: float, ang_max: float,
+               dt: float) -> None:
+    """Write the per-step demand rows ``k0..k1-1`` of ``refs`` from one stage's inputs: the
+    earth-frame acceleration ``a`` ramps with the jerk (inside the circle of ``a_lim``), the
+    tilt (angles ``th``, rates ``w``, per axis) integrates its acceleration exactly, within
+    the tilt limits: the acceleration clipped at ``acc_max``, the rate at ``rate_max`` and
+    never faster toward an angle limit than can stop at it under ``acc_max`` (the QP holds
+    this only to its tolerance), the angle resting on ``ang_max`` when within one step of it.
+    ``a``, ``th`` and ``w`` are updated in place to the state after step ``k1 - 1``."""
+    for k in range(k0, k1):
+        ax = a[0] + jerk_x * dt
+        ay = a[1] + jerk_y * dt
+        na = math.sqrt(ax * ax + ay * ay)
+        if na > a_lim:
+            ax *= a_lim / na
+            ay *= a_lim / na
+        a[0] = ax
+        a[1] = ay
+        for i in range(2):
+            u = min(acc_max, max(-acc_max, uacc_x if i == 0 else uacc_y))
+            w_old = w[i]
+            w_new = min(rate_max, max(-rate_max, w_old + u * dt))
+            # the room to each limit after a step at the fastest rate this step can reach
+            for sgn in (1.0, -1.0):
+                room = ang_max - sgn * th[i] - (abs(w_old) + acc_max * dt) * dt
+                cap = math.sqrt(2.0 * acc_max * max(0.0, room))
+                if sgn * w_new > cap:
+                    w_new = sgn * max(cap, sgn * w_old - acc_max * dt)
+            th_new = th[i] + 0.5 * (w_old + w_new) * dt
+            if abs(th_new) > ang_max:  # within one step of the limit: rest on it
+                th_new = math.copysign(ang_max, th_new)
+                w_new = 0.0
+            th[i] = th_new
+            w[i] = w_new
+        refs[k, REF.MPC_ON] = 1.0
+        refs[k, REF.MPC_AX_E] = ax
+        refs[k, REF.MPC_AY_E] = ay
+        refs[k, REF.MPC_TILT_X] = th[0]
+        refs[k, REF.MPC_TILT_X_RATE] = w[0]
+        refs[k, REF.MPC_TILT_Y] = th[1]
+        refs[k, REF.MPC_TILT_Y_RATE] = w[1]
+
+
+class OsqpBackend:
+    """OSQP (ADMM) on the QP ``min 1/2 x'Px + q'x, l <= Ax <= u``, warm-started from the
+    previous solution; the heading-dependent entries of A change in place (``psi_idx``)."""
+
+    name = "osqp"
+
+    def __init__(self, p: Any, q: FloatArray, a: Any, lo: FloatArray, hi: FloatArray,
+                 psi_idx: NDArray[np.int64], mca: Any, factory: Any = None) -> None:
+        import osqp
+
+        self._status_ok = osqp.SolverStatus.OSQP_SOLVED
+        self.psi_idx = psi_idx
+        self.max_iter = int(mca.max_iter)
+        self.solver = (factory or osqp.OSQP)()
+        self.solver.setup(p, q, a, lo, hi, warm_starting=True, polishing=False, verbose=False,
+                          max_iter=self.max_iter, eps_abs=mca.eps, eps_rel=mca.eps,
+                          check_termination=5, adaptive_rho=True,
+                          adaptive_rho_interval=ADAPTIVE_RHO_INTERVAL)
+
+    def solve(self, lo: FloatArray, hi: FloatArray, a_vals: FloatArray,
+              cold: bool) -> tuple[bool, FloatArray | None, int]:
+        self.solver.update(l=lo, u=hi, Ax=a_vals, Ax_idx=self.psi_idx)
+        if cold:  # no warm start yet: the first solve may take longer
+            self.solver.update_settings(max_iter=10 * self.max_iter)
+        res = self.solver.solve(raise_error=False)
+        if cold:
+            self.solver.update_settings(max_iter=self.max_iter)
+        ok = res.info.status_val == self._status_ok and res.x is not None
+        return ok, (None if res.x is None else np.asarray(res.x)), int(res.info.iter)
+
+
+class PiqpBackend:
+    """PIQP (proximal interior point) on the same QP, split as it takes it: the equality rows
+    (``l = u``: initial state, dynamics) as ``A x = b``, the rows on one variable (tilt,
+    slack) as bounds on it, the rest (hall, acceleration and jerk polygons) as
+    ``h_l <= G x <= h_u``. An interior-point solve needs 10-15 iterations from any start
+    (no warm start), one sparse LDL' factorisation each."""
+
+    name = "piqp"
+
+    def __init__(self, p: Any, q: FloatArray, a: Any, lo: FloatArray, hi: FloatArray,
+                 psi_idx: NDArray[np.int64], mca: Any, factory: Any = None) -> None:
+        import piqp
+        import scipy.sparse as sp
+
+        self._status_ok = piqp.Status.PIQP_SOLVED
+        ar = sp.csr_matrix(a)
+        nnz_row = np.diff(ar.indptr)
+        self.eq = np.flatnonzero(lo == hi)
+        single = np.flatnonzero((lo != hi) & (nnz_row == 1))
+        self.ineq = np.flatnonzero((lo != hi) & (nnz_row != 1))
+        nz = a.shape[1]
+        self.box_col = ar.indices[ar.indptr[single]]
+        self.box_val = ar.data[ar.indptr[single]]
+        if np.unique(self.box_col).shape[0] != single.shape[0] or np.any(self.box_val <= 0):
+            raise AssertionError("one positive bound row per bounded variable expected")
+        self.box_rows = single
+        self.nz = nz
+        # A_eq with its entries in the order of a's column-major data, to update in place
+        marker = sp.csc_matrix((np.arange(1, a.nnz + 1, dtype=np.float64), a.indices.copy(),
+                                a.indptr.copy()), shape=a.shape)
+        eq_marker = sp.csc_matrix(marker[self.eq])
+        eq_marker.sort_indices()
+        self.eq_src = eq_marker.data.astype(np.int64) - 1  # a.data index of each A_eq entry
+        self.a_data = a.data.copy()
+        self.a_eq = sp.csc_matrix((self.a_data[self.eq_src], eq_marker.indices,
+                                   eq_marker.indptr), shape=eq_marker.shape)
+        self.psi_idx = psi_idx
+        g = sp.csc_matrix(ar[self.ineq])
+        self.solver = factory() if factory is not None else piqp.SparseSolver()
+        st = self.solver.settings
+        st.verbose = False
+        st.compute_timings = False
+        st.eps_abs = st.eps_rel = float(mca.eps)
+        st.max_iter = int(mca.max_iter)
+        xl, xu = self._bounds(lo, hi)
+        self.solver.setup(sp.csc_matrix(p), q, self.a_eq, lo[self.eq], g, lo[self.ineq],
+                          hi[self.ineq], xl, xu)
+        self.fresh = True
+
+    def _bounds(self, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        xl = np.full(self.nz, -np.inf)
+        xu = np.full(self.nz, np.inf)
+        xl[self.box_col] = lo[self.box_rows] / self.box_val
+        xu[self.box_col] = hi[self.box_rows] / self.box_val
+        return xl, xu
+
+    def solve(self, lo: FloatArray, hi: FloatArray, a_vals: FloatArray,
+              cold: bool) -> tuple[bool, FloatArray | None, int]:
+        self.a_data[self.psi_idx] = a_vals
+        self.a_eq.data[:] = self.a_data[self.eq_src]
+        # the bounds do not change between solves; only A_eq and b do
+        self.solver.update(A=self.a_eq, b=lo[self.eq])
+        status = self.solver.solve()
+        x = np.asarray(self.solver.result.x)
+        return status == self._status_ok, x, int(self.solver.result.info.iter)
+
+
+BACKENDS: dict[int, type] = {0: OsqpBackend, 1: PiqpBackend}  # mca.solver
+
+
 class CueingMpc:
     """The model-predictive MCA of one run (module docstring). ``fill`` plans and writes the
     demand rows of the next period before the loop runs it; ``observe`` reads what the loop
@@ -176,28 +347,31 @@ class CueingMpc:
     def __init__(self, refs: FloatArray, vehicle_f: FloatArray, plant: PlantParams,
                  control: ControlParams, perception: PerceptionParams | None = None,
                  solver_factory: Any = None) -> None:
-        import osqp
         import scipy.sparse as sp
 
-        self._osqp = osqp
         m = control.mca
         self.control = control
         self.dt = plant.solver.dt_s
-        self.h = m.step_s
-        self.n = max(2, int(round(m.horizon_s / m.step_s)))
+        self.steps = stage_steps(control, self.dt)  # loop steps per stage
+        self.n = int(self.steps.shape[0])
+        self.hs = self.steps * self.dt  # stage lengths [s]
+        self.h = float(self.hs[0])
+        # stage start (and, last, the horizon's end) in loop steps from the solve
+        self.offsets = np.concatenate(([0], np.cumsum(self.steps)))
         self.period = max(1, int(round(m.solve_period_s / self.dt)))
         self.preview = bool(m.preview)
         self.refs = refs
         self.source = control.mc.state_source
         self.limits = platform_limits(plant, control)
         self.stats = MpcStats()
-        self.update_a = True
         perc = perception or load_perception_params()
         self.thr = (perc.threshold.fx_m_s2, perc.threshold.fy_m_s2)
         # canal thresholds: tilt_x renders ax (pitch), tilt_y ay (roll)
         self.thr_rate = (perc.threshold.pitch_rate_rad_s, perc.threshold.roll_rate_rad_s)
         oto = otolith_tf(perc.otolith)
-        self.oto_h = discretize_zoh(oto, self.h)
+        models = {int(k): discretize_zoh(oto, float(k) * self.dt) for k in set(self.steps)}
+        self.oto_st = [models[int(k)] for k in self.steps]  # otolith ZOH per stage
+        self.bd_st = np.array([mo.bd for mo in self.oto_st])  # (N, 2)
         self.oto_dt = discretize_zoh(oto, self.dt)
         # the vehicle's specific force per loop step (platform frame) and its running sums
         self.f_veh = np.ascontiguousarray(vehicle_f, dtype=np.float64)  # (n_ref, 2)
@@ -213,11 +387,8 @@ class CueingMpc:
         self.plan_k = 0
         self.hold_steps = int(round(m.fallback_hold_s / self.dt))
         self._build(sp)
-        self.solver = (solver_factory or osqp.OSQP)()
-        self.solver.setup(self.P, self.q, self.A, self.l, self.u, warm_starting=True,
-                          polishing=False, verbose=False, max_iter=int(m.max_iter),
-                          eps_abs=m.eps, eps_rel=m.eps, check_termination=5,
-                          adaptive_rho=True)
+        self.backend = BACKENDS[int(m.solver)](self.P, self.q, self.A, self.l, self.u,
+                                               self.psi_idx, m, solver_factory)
 
     # ---- QP structure ------------------------------------------------------------------
     def _xi(self, k: int, j: int) -> int:
@@ -230,7 +401,7 @@ class CueingMpc:
         return (self.n + 1) * NX + self.n * NU + (k - 1)
 
     def _build(self, sp: Any) -> None:
-        n, h, c = self.n, self.h, self.control
+        n, hs, c = self.n, self.hs, self.control
         m = c.mca
         g = GRAVITY_M_S2
         nz = (n + 1) * NX + n * NU + n
@@ -246,8 +417,9 @@ class CueingMpc:
                 pc.append(j)
                 pv.append(v)
 
-        co = self.oto_h.c
+        co = self.oto_st[0].c
         for k in range(1, n + 1):
+            h = float(hs[k - 1])  # node k ends stage k - 1
             for ax, base in ((0, IZX), (1, IZY)):
                 w = h * m.w_perceived / self.thr[ax] ** 2
                 for a_ in range(2):
@@ -264,6 +436,7 @@ class CueingMpc:
             si = self._si(k)
             pcost(si, si, 2.0 * m.w_slack_1_m2)
         for k in range(n):
+            h = float(hs[k])
             for ax in range(2):
                 pcost(self._ui(k, ax), self._ui(k, ax), 2.0 * h * m.w_jerk_s6_m2)
                 pcost(self._ui(k, 2 + ax), self._ui(k, 2 + ax), 2.0 * h * m.w_tilt_acc_s4)
@@ -299,10 +472,11 @@ class CueingMpc:
         for j in range(NX):
             ent(new_row(0.0, 0.0), self._xi(0, j), 1.0)
         # dynamics
-        ad, bd = self.oto_h.ad, self.oto_h.bd
         self.rows_dyn = row[0]
         self.psi_entries: list[tuple[int, int, int, float, int]] = []  # (row, col, kind, scale, k)
         for k in range(n):
+            h = float(hs[k])
+            ad, bd = self.oto_st[k].ad, self.oto_st[k].bd
             x0 = self._xi(k, 0)
             x1 = self._xi(k + 1, 0)
             u0 = self._ui(k, 0)
@@ -438,20 +612,18 @@ class CueingMpc:
     def _prediction(self, k0: int, psi: float) -> tuple[FloatArray, FloatArray]:
         """Vehicle specific force per stage (N, 2) (stage averages, platform frame) and the
         platform heading per stage (N,)."""
-        n, h = self.n, self.h
-        m = int(round(h / self.dt))
         kmax = self.f_veh.shape[0]
         if self.preview:
-            starts = np.minimum(k0 + np.arange(n) * m, kmax - 1)
-            stops = np.minimum(starts + m, kmax)
+            starts = np.minimum(k0 + self.offsets[:-1], kmax - 1)
+            stops = np.minimum(k0 + self.offsets[1:], kmax)
             cnt = np.maximum(stops - starts, 1)[:, None]
             f = (self.f_cum[stops] - self.f_cum[starts]) / cnt
-            mid = np.minimum(starts + m // 2, kmax - 1)
+            mid = np.minimum(k0 + self.offsets[:-1] + self.steps // 2, kmax - 1)
             heading = psi + (self.yaw[mid] - self.yaw[min(k0, kmax - 1)])
             return f, heading
         tau = self.control.mca.prediction_decay_s
-        t = (np.arange(n) + 0.5) * h
-        decay = np.exp(-t / tau) if tau > 0 else np.ones(n)
+        t = (self.offsets[:-1] + 0.5 * self.steps) * self.dt
+        decay = np.exp(-t / tau) if tau > 0 else np.ones(self.n)
         f = self.f_veh[min(k0, kmax - 1)][None, :] * decay[:, None]
         r = self.yaw_rate[min(k0, kmax - 1)]
         heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
@@ -484,35 +656,25 @@ class CueingMpc:
         hi = self.u
         lo[self.rows_init:self.rows_init + NX] = x0
         hi[self.rows_init:self.rows_init + NX] = x0
-        bd = self.oto_h.bd
-        rhs = -np.column_stack((bd[0] * f[:, 0], bd[1] * f[:, 0], bd[0] * f[:, 1],
-                                bd[1] * f[:, 1]))
+        bd = self.bd_st
+        rhs = -np.column_stack((bd[:, 0] * f[:, 0], bd[:, 1] * f[:, 0], bd[:, 0] * f[:, 1],
+                                bd[:, 1] * f[:, 1]))
         lo[self.oto_rows] = rhs
         hi[self.oto_rows] = rhs
         t0 = time.perf_counter()
         c0 = time.thread_time()
-        if self.update_a:
-            self.solver.update(l=lo, u=hi, Ax=ax_vals, Ax_idx=self.psi_idx)
-        else:
-            self.solver.update(l=lo, u=hi)
-        cold = self.stats.solves == 0
-        if cold:  # no warm start yet: the first solve may take longer
-            self.solver.update_settings(max_iter=10 * int(self.control.mca.max_iter))
-        res = self.solver.solve(raise_error=False)
-        if cold:
-            self.solver.update_settings(max_iter=int(self.control.mca.max_iter))
+        ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0)
         self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)
         self.stats.solves += 1
-        status = res.info.status_val
-        self.stats.iterations.append(int(res.info.iter))
-        if res.x is not None and res.x.shape[0] != self.nz:
-            raise AssertionError((status, res.x.shape))
-        ok = (status == self._osqp.SolverStatus.OSQP_SOLVED and res.x is not None
-              and bool(np.all(np.isfinite(res.x))))
+        self.stats.iterations.append(iters)
+        if x is not None and x.shape[0] != self.nz:
+            raise AssertionError(("solution size", x.shape))
+        ok = ok and x is not None and bool(np.all(np.isfinite(x)))
         if ok:
+            assert x is not None
             self.stats.solved += 1
-            self.plan = np.array(res.x) * self.dscale
+            self.plan = x * self.dscale
             self.plan_k = k0
             slack = self.plan[self._si(1):self._si(self.n) + 1]
             self.stats.slack_max_m = max(self.stats.slack_max_m, float(slack.max()))
@@ -524,56 +686,15 @@ class CueingMpc:
             self.refs[k0:k1, REF.MPC_ON] = 0.0
             return
         assert self.plan is not None
-        stage = min(self.n - 1, max(0, int((k0 - self.plan_k) * self.dt / self.h)))
+        # the stage of the plan that holds now (0 after a solve, later ones in a fall back)
+        stage = min(self.n - 1, int(np.searchsorted(self.offsets, k0 - self.plan_k,
+                                                    side="right")) - 1)
         ui = self._ui(stage, 0)
-        jerk = self.plan[ui:ui + 2]
-        uacc = self.plan[ui + 2:ui + 4]
-        self._apply(k0, k1, jerk, uacc, th, w)
-
-    def _apply(self, k0: int, k1: int, jerk: FloatArray, uacc: FloatArray, th: FloatArray,
-               w: FloatArray) -> None:
-        """Per-step demand rows from the stage inputs: the acceleration ramps with the jerk
-        (inside the octagon of the limit), the tilt integrates its acceleration exactly,
-        within the tilt limits (braking at the acceleration limit when the angle limit is
-        near, the rate clipped at its bound)."""
+        p = self.plan
         tc = self.control.tilt
-        dt = self.dt
-        a_lim = self.limits.accel_m_s2
-        refs = self.refs
-        a = self.a_cmd.copy()
-        th = th.copy()
-        w = w.copy()
-        acc_max, rate_max, ang_max = tc.max_acc_rad_s2, tc.max_rate_rad_s, tc.max_angle_rad
-        for k in range(k0, k1):
-            a = a + jerk * dt
-            na = math.hypot(a[0], a[1])
-            if na > a_lim:
-                a *= a_lim / na
-            for ax in range(2):
-                u = min(acc_max, max(-acc_max, float(uacc[ax])))
-                w_new = min(rate_max, max(-rate_max, w[ax] + u * dt))
-                # never faster toward a limit than can stop at it under acc_max (the QP holds
-                # this only to its tolerance): cap the rate by sqrt(2 acc room), the room
-                # taken after a step at the fastest rate this step can reach
-                for sgn in (1.0, -1.0):
-                    room = ang_max - sgn * th[ax] - (abs(w[ax]) + acc_max * dt) * dt
-                    cap = math.sqrt(2.0 * acc_max * max(0.0, room))
-                    if sgn * w_new > cap:
-                        w_new = sgn * max(cap, sgn * w[ax] - acc_max * dt)
-                th_new = th[ax] + 0.5 * (w[ax] + w_new) * dt
-                if abs(th_new) > ang_max:  # within one step of the limit: rest on it
-                    th_new = math.copysign(ang_max, th_new)
-                    w_new = 0.0
-                th[ax] = th_new
-                w[ax] = w_new
-            refs[k, REF.MPC_ON] = 1.0
-            refs[k, REF.MPC_AX_E] = a[0]
-            refs[k, REF.MPC_AY_E] = a[1]
-            refs[k, REF.MPC_TILT_X] = th[0]
-            refs[k, REF.MPC_TILT_X_RATE] = w[0]
-            refs[k, REF.MPC_TILT_Y] = th[1]
-            refs[k, REF.MPC_TILT_Y_RATE] = w[1]
-        self.a_cmd = a
+        apply_plan(self.refs, k0, k1, float(p[ui]), float(p[ui + 1]), float(p[ui + 2]),
+                   float(p[ui + 3]), self.a_cmd, th, w, self.limits.accel_m_s2,
+                   tc.max_acc_rad_s2, tc.max_rate_rad_s, tc.max_angle_rad, self.dt)
 
     def observe(self, k0: int, k1: int, outputs: NDArray[np.floating],
                 diagnostics: NDArray[np.floating]) -> None:
@@ -602,4 +723,4 @@ class CueingMpc:
 
     def summary(self) -> dict[str, Any]:
         return self.stats.as_dict(self.preview, self.period * self.dt, self.h, self.n,
-                                  self.limits)
+                                  self.limits, self.backend.name)

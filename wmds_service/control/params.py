@@ -143,8 +143,10 @@ class Mca:
 
     mode: int = 0  # McaMode: 0 classical, 1 mpc (names accepted on input)
     preview: int = 1
+    solver: int = 1  # MPC_SOLVERS: 0 osqp, 1 piqp (names accepted on input)
     solve_period_s: float = 0.05
     step_s: float = 0.2
+    stage_growth: float = 1.0
     horizon_s: float = 3.0
     prediction_decay_s: float = 1.0
     hall_radius_m: float = 10.0
@@ -184,6 +186,7 @@ CONTROL_SECTIONS: dict[str, type] = {
     "observer": Observer}
 STATE_SOURCES = ("calculated", "ideal", "observer")
 MCA_MODES = {m.name.lower(): int(m) for m in McaMode}
+MPC_SOLVERS = {"osqp": 0, "piqp": 1}  # mca.solver (wmds_service.control.mpc)
 _SWITCH_NAMES = {"true": 1, "false": 0, "on": 1, "off": 0}
 
 
@@ -198,6 +201,13 @@ def _named_values(values: Mapping[str, Any], prefix: str = "mca.") -> dict[str, 
         if mode.strip().lower() not in MCA_MODES:
             raise ParameterError("mca.mode", f"unknown mode '{mode}'", tuple(MCA_MODES))
         out[mode_key] = MCA_MODES[mode.strip().lower()]
+    solver_key = prefix + "solver"
+    solver = out.get(solver_key)
+    if isinstance(solver, str):
+        if solver.strip().lower() not in MPC_SOLVERS:
+            raise ParameterError("mca.solver", f"unknown QP solver '{solver}'",
+                                 tuple(MPC_SOLVERS))
+        out[solver_key] = MPC_SOLVERS[solver.strip().lower()]
     preview = out.get(preview_key)
     if isinstance(preview, bool):
         out[preview_key] = int(preview)
@@ -257,6 +267,8 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.mode", "must be classical (0) or mpc (1)", tuple(MCA_MODES))
     if m.preview not in (0, 1):
         raise ParameterError("mca.preview", "must be 0/false or 1/true")
+    if m.solver not in MPC_SOLVERS.values():
+        raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
                  "w_perceived", "w_slack_1_m2", "eps", "max_iter"):
         if not getattr(m, name) > 0:
@@ -275,6 +287,8 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.horizon_s", "must cover at least two MPC steps (mca.step_s)")
     if m.solve_period_s > m.step_s:
         raise ParameterError("mca.solve_period_s", "must be <= mca.step_s")
+    if not 1.0 <= m.stage_growth <= 3.0:
+        raise ParameterError("mca.stage_growth", f"must be in [1, 3], got {m.stage_growth}")
 
 
 def load_control_params(
