@@ -21,7 +21,7 @@ from plant.layout import U, X, Y
 from plant.model import PLANT_WORK, plant_step
 from wmds_service.control.cueing import mca_step
 from wmds_service.control.feedback import full_scale_guard, pi_rejection, yaw_demand
-from wmds_service.control.layout import CS, WS, C, D
+from wmds_service.control.layout import CS, REF, WS, C, D
 from wmds_service.control.motion_control import MW, motion_control_step, smoothstep
 from wmds_service.control.observer import OBSERVER_WORK, initial_observer_state
 from wmds_service.control.state_source import estimate_state
@@ -107,7 +107,10 @@ def controller_step(
     ax_dem, ay_dem, tx, ty = mca_step(cs, cs_new, ref, c, px_e, py_e, vx_e, vy_e, cpn, spn)
     speed = math.hypot(vxb, vyb)
     fade = smoothstep(speed / c[C.V_LOW])  # the low-speed band of the feedback
-    yaw_dem = yaw_demand(ref, c, psi, r, fade)
+    # the model-predictive MCA plans with the platform heading on the vehicle's at every
+    # speed (its rotation R(-psi_k), mpc.py): its yaw feedback does not fade at a crawl
+    yaw_fade = 1.0 if c[C.MCA_MODE] != 0.0 and ref[REF.MPC_ON] != 0.0 else fade
+    yaw_dem = yaw_demand(ref, c, psi, r, yaw_fade)
     ax_cmd = ax_dem
     ay_cmd = ay_dem
     yaw_cmd = yaw_dem

@@ -144,9 +144,9 @@ class Mca:
     mode: int = 0  # McaMode: 0 classical, 1 mpc (names accepted on input)
     preview: int = 1
     solver: int = 1  # MPC_SOLVERS: 0 osqp, 1 piqp (names accepted on input)
-    solve_period_s: float = 0.05
-    step_s: float = 0.2
-    stage_growth: float = 1.0
+    solve_period_s: float = 0.1
+    step_s: float = 0.1
+    stage_growth: float = 1.5
     horizon_s: float = 3.0
     prediction_decay_s: float = 1.0
     hall_radius_m: float = 10.0
