@@ -122,50 +122,140 @@ def test_mpc_beats_classical_with_the_boundary_far_away() -> None:
     assert mpc["fx"]["rms_error"] < classical["fx"]["rms_error"]
 
 
-def test_solver_failure_falls_back_and_the_run_ends_finite(monkeypatch) -> None:
+@pytest.mark.parametrize("solver", ["osqp", "piqp"])
+def test_solver_failure_falls_back_and_the_run_ends_finite(monkeypatch, solver: str) -> None:
     import osqp
+    import piqp
 
-    real = osqp.OSQP
     calls = [0]
+    if solver == "osqp":
+        real = osqp.OSQP
 
-    class Failing:
-        """The real solver, whose solves from the 4th on stop at the iteration limit."""
+        class Failing:
+            """The real solver, whose solves from the 4th on stop at the iteration limit."""
 
-        def __init__(self) -> None:
-            self._s = real()
+            def __init__(self) -> None:
+                self._s = real()
 
-        def setup(self, *a, **kw):
-            return self._s.setup(*a, **kw)
+            def setup(self, *a, **kw):
+                return self._s.setup(*a, **kw)
 
-        def update(self, **kw):
-            return self._s.update(**kw)
+            def update(self, **kw):
+                return self._s.update(**kw)
 
-        def update_settings(self, **kw):
-            return self._s.update_settings(**kw)
+            def update_settings(self, **kw):
+                return self._s.update_settings(**kw)
 
-        def solve(self, **kw):
-            calls[0] += 1
-            res = self._s.solve(**kw)
-            if calls[0] > 3:
-                res.info.status_val = osqp.SolverStatus.OSQP_MAX_ITER_REACHED
-            return res
+            def solve(self, **kw):
+                calls[0] += 1
+                res = self._s.solve(**kw)
+                if calls[0] > 3:
+                    res.info.status_val = osqp.SolverStatus.OSQP_MAX_ITER_REACHED
+                return res
 
-    monkeypatch.setattr(osqp, "OSQP", Failing)
+        monkeypatch.setattr(osqp, "OSQP", Failing)
+    else:
+        real_piqp = piqp.SparseSolver
+
+        class FailingPiqp:
+            """The real PIQP solver, whose solves from the 4th on report the iteration
+            limit (and a solution of NaN)."""
+
+            def __init__(self) -> None:
+                self._s = real_piqp()
+                self.settings = self._s.settings
+
+            def setup(self, *a, **kw):
+                return self._s.setup(*a, **kw)
+
+            def update(self, **kw):
+                return self._s.update(**kw)
+
+            @property
+            def result(self):
+                return self._s.result
+
+            def solve(self):
+                calls[0] += 1
+                status = self._s.solve()
+                return status if calls[0] <= 3 else piqp.Status.PIQP_MAX_ITER_REACHED
+
+        monkeypatch.setattr(piqp, "SparseSolver", FailingPiqp)
     n = int(3.0 / DT) + 1
     ref = reference(np.full(n, 1.0), np.full(n, 0.5))
-    res = simulate(ref, SETUP, PLANT, control(mode="mpc", fallback_hold_s=0.5))
+    c = control(mode="mpc", solver=solver, fallback_hold_s=0.5)
+    res = simulate(ref, SETUP, PLANT, c)
     m = compute_metrics(res, overrides={})
     assert m["finite"]
-    c = m["mca"]
-    period = 0.05
-    assert c["solves"] == round(3.0 / period)
-    assert 1 <= c["solved"] <= 3  # only the first three solves may succeed
-    assert c["solved"] + c["fallback_shifted"] + c["fallback_classical"] == c["solves"]
-    # the previous plan carries on for at most 0.5 s (10 periods), then classical
-    assert 1 <= c["fallback_shifted"] <= 10
-    assert c["fallback_classical"] >= c["solves"] - 3 - 10
+    mc = m["mca"]
+    assert mc["solver"] == solver
+    period = c.mca.solve_period_s
+    assert mc["solves"] == round(3.0 / period)
+    assert 1 <= mc["solved"] <= 3  # only the first three solves may succeed
+    assert mc["solved"] + mc["fallback_shifted"] + mc["fallback_classical"] == mc["solves"]
+    # the previous plan carries on for at most 0.5 s, then classical
+    hold = round(0.5 / period)
+    assert 1 <= mc["fallback_shifted"] <= hold
+    assert mc["fallback_classical"] >= mc["solves"] - 3 - hold
     # the classical fall back moves the tilt toward the reference again
     assert res.diagnostics[-1, D.TILT_X] > 0.0
+
+
+def test_stage_grid_covers_the_horizon_and_grows() -> None:
+    from wmds_service.control.mpc import stage_steps
+
+    c = control(step_s=0.1, stage_growth=1.5, horizon_s=3.0)
+    steps = stage_steps(c, DT)
+    assert steps.sum() == round(3.0 / DT) and steps[0] == round(0.1 / DT)
+    # 0.1 s x 1.5^k rounded to whole steps; the last takes the rest (0.922 s < 1.139 s)
+    assert steps.tolist() == [100, 150, 225, 338, 506, 759, 922]
+    uniform = stage_steps(control(step_s=0.2, stage_growth=1.0, horizon_s=3.0), DT)
+    assert uniform.tolist() == [200] * 15
+    with pytest.raises(ParameterError, match="mca.stage_growth"):
+        control(stage_growth=0.5)
+    with pytest.raises(ParameterError) as exc:
+        control(solver="cplex")
+    assert exc.value.key == "mca.solver" and "piqp" in exc.value.choices
+
+
+def test_both_solvers_give_the_same_plan() -> None:
+    """One QP (a 2 m/s^2 longitudinal pulse ahead, from rest), solved by OSQP and by PIQP:
+    the same optimum to the solvers' tolerance."""
+    from wmds_service.control.layout import CS
+    from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
+    from wmds_service.simulation import reference_array
+
+    n = int(5.0 / DT) + 1
+    t = np.arange(n) * DT
+    ref = reference(2.0 * np.exp(-((t - 1.5) / 0.6) ** 2), 0.8 * (t > 0.5))
+    plans = []
+    for solver in ("osqp", "piqp"):
+        c = control(mode="mpc", solver=solver, eps=1e-5, max_iter=20000)
+        refs = reference_array(ref)
+        mpc = CueingMpc(refs, vehicle_specific_force(ref), PLANT, c)
+        mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))
+        assert mpc.stats.solved == 1
+        plans.append((mpc.plan, mpc.dscale, refs[:mpc.period].copy()))
+    (p0, d, r0), (p1, _, r1) = plans
+    # scaled to each variable's typical size: agreement well inside the 1e-5 tolerances
+    np.testing.assert_allclose(p0 / d, p1 / d, atol=2e-3)
+    np.testing.assert_allclose(r0, r1, atol=1e-3)  # m/s^2, rad: 1.6 % of the fx threshold
+    assert np.abs(r0[:, 7]).max() > 0.05  # the plan does accelerate the base
+
+
+@pytest.mark.parametrize("solver", ["osqp", "piqp"])
+def test_mpc_runs_are_deterministic(solver: str) -> None:
+    n = int(3.0 / DT) + 1
+    t = np.arange(n) * DT
+    ref = reference(1.5 * np.sin(2 * math.pi * 0.3 * t), 1.0 * np.cos(2 * math.pi * 0.2 * t))
+    c = control(mode="mpc", solver=solver)
+    a = simulate(ref, SETUP, PLANT, c, record_dtype=np.float64)
+    b = simulate(ref, SETUP, PLANT, c, record_dtype=np.float64)
+    np.testing.assert_array_equal(a.states, b.states)
+    assert a.cueing is not None and a.cueing == b.cueing | {
+        k: a.cueing[k] for k in ("solve_time_ms", "solve_cpu_ms")}
+    if solver == "piqp":  # the interior point converges on every solve (OSQP: most)
+        assert a.cueing["solved"] == a.cueing["solves"]
 
 
 def test_iteration_limit_falls_back_to_classical() -> None:
