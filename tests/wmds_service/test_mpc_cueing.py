@@ -67,7 +67,13 @@ def test_platform_limits_from_the_plant() -> None:
     assert 0.12 < r < 0.15
     assert lim.accel_motor_m_s2 == pytest.approx(3 * 1125.0 / (r * 1200.0), rel=1e-12)
     assert lim.accel_m_s2 == pytest.approx(c.mca.capability_fraction * lim.accel_friction_m_s2)
-    assert lim.jerk_m_s3 == pytest.approx(lim.accel_m_s2 * c.mc.low_speed_m_s / 0.3277, rel=1e-3)
+    # the tire's force build-up (13.5 m/s^3) is above the MC's crawl bound: that one holds
+    assert lim.force_rate_1_s == pytest.approx(c.mc.low_speed_m_s / 0.3277, rel=1e-3)
+    assert lim.accel_m_s2 * lim.force_rate_1_s > c.mc.steer_jerk_limit_m_s3
+    assert lim.jerk_m_s3 == c.mc.steer_jerk_limit_m_s3
+    off = load_control_params(overrides={"mc.steer_jerk_limit_m_s3": 0.0})
+    assert platform_limits(PLANT, off).jerk_m_s3 == pytest.approx(
+        lim.accel_m_s2 * lim.force_rate_1_s, rel=1e-12)
 
 
 def test_hall_polygon_lies_inside_the_circle() -> None:

@@ -78,7 +78,7 @@ class PlatformLimits:
     accel_motor_m_s2: float  # 3 T_max / (r m): every hub motor at its torque limit
     force_rate_1_s: float  # v_low / sigma_alpha: the tire's force build-up rate
     accel_m_s2: float  # what the MPC may use: fraction x min of the two
-    jerk_m_s3: float  # accel x force rate
+    jerk_m_s3: float  # min(accel x force rate, the MC's crawl jerk bound)
 
 
 def platform_limits(plant: PlantParams, control: ControlParams) -> PlatformLimits:
@@ -90,7 +90,10 @@ def platform_limits(plant: PlantParams, control: ControlParams) -> PlatformLimit
     its slip with the lag ``sigma_alpha / v`` (relaxation length at the static load); at the
     low-speed band ``mc.low_speed_m_s`` (the hall speeds) the force changes at most at
     ``a v_low / sigma_alpha``. Both times ``mca.capability_fraction`` (the rest is kept for the
-    yaw acceleration, the PI's corrections and the load transfer).
+    yaw acceleration, the PI's corrections and the load transfer). The jerk is further held
+    to the motion control's own crawl bound ``mc.steer_jerk_limit_m_s3`` (a wheel's force
+    turns at most at ``m j / |F|``, so a demand whose acceleration changes faster is not
+    followed at a crawl, the MPC's hall speeds, and the misaligned wheels then yaw the base).
     """
     g = GRAVITY_M_S2
     a_fric = control.mc.friction_limit * g
@@ -100,8 +103,11 @@ def platform_limits(plant: PlantParams, control: ControlParams) -> PlatformLimit
     _, sigma_alpha = tire_relaxation_lengths(tire.as_array(), plant.static_wheel_load_n)
     rate = control.mc.low_speed_m_s / sigma_alpha
     a = control.mca.capability_fraction * min(a_fric, a_motor)
+    j = a * rate
+    if control.mc.steer_jerk_limit_m_s3 > 0.0:  # what the MC's steering follows at a crawl
+        j = min(j, control.mc.steer_jerk_limit_m_s3)
     return PlatformLimits(accel_friction_m_s2=a_fric, accel_motor_m_s2=a_motor,
-                          force_rate_1_s=rate, accel_m_s2=a, jerk_m_s3=a * rate)
+                          force_rate_1_s=rate, accel_m_s2=a, jerk_m_s3=j)
 
 
 def hall_faces(control: ControlParams) -> tuple[FloatArray, FloatArray]:

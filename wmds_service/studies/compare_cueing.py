@@ -52,10 +52,14 @@ def _row(metrics: dict[str, Any], wall_s: float) -> dict[str, Any]:
     }
     if "mca" in metrics:
         m = metrics["mca"]
-        row.update({"solves": m["solves"], "fallback_shifted": m["fallback_shifted"],
+        row.update({"solver": m.get("solver", "osqp"), "solves": m["solves"],
+                    "fallback_shifted": m["fallback_shifted"],
                     "fallback_classical": m["fallback_classical"],
                     "solve_ms_p99": m["solve_time_ms"]["p99"],
-                    "solve_cpu_ms_p99": m["solve_cpu_ms"]["p99"]})
+                    "solve_cpu_ms_p50": m["solve_cpu_ms"]["p50"],
+                    "solve_cpu_ms_p99": m["solve_cpu_ms"]["p99"],
+                    "solve_cpu_ms_max": m["solve_cpu_ms"]["max"],
+                    "iterations_mean": m["iterations_mean"]})
     return row
 
 
@@ -115,7 +119,8 @@ def _targets(rows: dict[str, dict[str, Any]]) -> dict[str, bool]:
     c, m, n = rows["classical"], rows["mpc"], rows["mpc_nopreview"]
     return {
         "preview_score_30pct": m["score"] <= (1.0 - SCORE_REDUCTION_TARGET) * c["score"],
-        "inside_hall": not any(r["exceeds_limit"] for r in rows.values()),
+        # the MPC runs (the classical MCA has no hall: its exceeding is in the table)
+        "inside_hall": not (m["exceeds_limit"] or n["exceeds_limit"]),
         "false_cues_not_higher": m["false_cue_s"] <= c["false_cue_s"],
         "nopreview_not_worse": n["score"] <= c["score"],
     }
@@ -123,13 +128,14 @@ def _targets(rows: dict[str, dict[str, Any]]) -> dict[str, bool]:
 
 def table(report: dict[str, Any]) -> str:
     lines = ["| scenario | classical score | MPC score (Δ) | MPC no-preview score (Δ) | "
-             "false cue s cl / MPC / no-prev | max dist m cl / MPC / no-prev | exceeds | "
-             "fallbacks shifted/classical (MPC; no-prev) | solve p99 ms wall/CPU | "
+             "false cue s cl / MPC / no-prev | max dist m cl / MPC / no-prev | "
+             "exceeds cl / MPC / no-prev | fallbacks shifted/classical (MPC; no-prev) | "
+             "solve CPU ms p50 / p99 / max (MPC; no-prev p99) | real-time factor MPC | "
              "targets (30 %, hall, cues, no-prev) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, sc in report["scenarios"].items():
         if "error" in sc:
-            lines.append(f"| {name} | failed: {sc['error']} | | | | | | | | |")
+            lines.append(f"| {name} | failed: {sc['error']} | | | | | | | | | |")
             continue
         r = sc["runs"]
         c, m, n = r["classical"], r["mpc"], r["mpc_nopreview"]
@@ -146,11 +152,12 @@ def table(report: dict[str, Any]) -> str:
             f"{c['false_cue_s']:.1f} / {m['false_cue_s']:.1f} / {n['false_cue_s']:.1f} | "
             f"{c['max_distance_m']:.1f} / {m['max_distance_m']:.1f} / "
             f"{n['max_distance_m']:.1f} | "
-            f"{'yes' if any(x['exceeds_limit'] for x in r.values()) else 'no'} | "
+            + " / ".join("yes" if x["exceeds_limit"] else "no" for x in (c, m, n)) + " | "
             f"{m['fallback_shifted']}/{m['fallback_classical']}; "
             f"{n['fallback_shifted']}/{n['fallback_classical']} | "
-            f"{max(m['solve_ms_p99'], n['solve_ms_p99']):.2f} / "
-            f"{max(m['solve_cpu_ms_p99'], n['solve_cpu_ms_p99']):.2f} | {marks} |")
+            f"{m['solve_cpu_ms_p50']:.2f} / {m['solve_cpu_ms_p99']:.2f} / "
+            f"{m['solve_cpu_ms_max']:.2f}; {n['solve_cpu_ms_p99']:.2f} | "
+            f"{m['realtime_factor']:.0f} | {marks} |")
     return "\n".join(lines)
 
 
