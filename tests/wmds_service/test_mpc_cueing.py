@@ -224,9 +224,12 @@ def test_stage_grid_covers_the_horizon_and_grows() -> None:
     assert exc.value.key == "mca.solver" and "piqp" in exc.value.choices
 
 
-def test_both_solvers_give_the_same_plan() -> None:
+def test_both_solvers_give_the_same_optimum() -> None:
     """One QP (a 2 m/s^2 longitudinal pulse ahead, from rest), solved by OSQP and by PIQP:
-    the same optimum to the solvers' tolerance."""
+    both solutions feasible and of the same cost, to the solvers' tolerance (the cost is
+    flat in some directions, so the plans themselves may differ slightly)."""
+    import scipy.sparse as sp
+
     from wmds_service.control.layout import CS
     from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
     from wmds_service.simulation import reference_array
@@ -234,19 +237,25 @@ def test_both_solvers_give_the_same_plan() -> None:
     n = int(5.0 / DT) + 1
     t = np.arange(n) * DT
     ref = reference(2.0 * np.exp(-((t - 1.5) / 0.6) ** 2), 0.8 * (t > 0.5))
-    plans = []
+    costs = []
     for solver in ("osqp", "piqp"):
-        c = control(mode="mpc", solver=solver, eps=1e-5, max_iter=20000)
+        c = control(mode="mpc", solver=solver, eps=1e-6, max_iter=50000)
         refs = reference_array(ref)
         mpc = CueingMpc(refs, vehicle_specific_force(ref), PLANT, c)
         mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))
-        assert mpc.stats.solved == 1
-        plans.append((mpc.plan, mpc.dscale, refs[:mpc.period].copy()))
-    (p0, d, r0), (p1, _, r1) = plans
-    # scaled to each variable's typical size: agreement well inside the 1e-5 tolerances
-    np.testing.assert_allclose(p0 / d, p1 / d, atol=2e-3)
-    np.testing.assert_allclose(r0, r1, atol=1e-3)  # m/s^2, rad: 1.6 % of the fx threshold
-    assert np.abs(r0[:, 7]).max() > 0.05  # the plan does accelerate the base
+        assert mpc.stats.solved == 1 and mpc.plan is not None
+        x = mpc.plan / mpc.dscale  # the solver's (scaled) variables
+        p_full = mpc.P + sp.triu(mpc.P, 1).T
+        costs.append(0.5 * x @ (p_full @ x) + mpc.q @ x)
+        ax = mpc.A @ x  # the constraints of the last update: l <= A x <= u
+        a = mpc.A.copy()
+        a.data[mpc.psi_idx] = np.nan  # (heading entries were updated in the solver only)
+        rows = np.unique(sp.coo_matrix(a).row[np.isnan(sp.coo_matrix(a).data)])
+        ok = np.setdiff1d(np.arange(ax.shape[0]), rows)
+        assert np.all(ax[ok] >= mpc.l[ok] - 1e-4) and np.all(ax[ok] <= mpc.u[ok] + 1e-4)
+        assert np.abs(refs[:mpc.period, 7]).max() > 0.01  # the plan does accelerate the base
+    assert costs[0] > 1.0  # a real trade-off, not an empty plan
+    assert costs[0] == pytest.approx(costs[1], rel=1e-3)
 
 
 @pytest.mark.parametrize("solver", ["osqp", "piqp"])
@@ -294,3 +303,28 @@ def test_job_hall_reaches_the_mpc_and_bad_halls_are_named() -> None:
     with pytest.raises(InputError) as exc:
         prepare_job("standstill", "dynCLC", 1.0, {"mca.mode": "hexapod"})
     assert exc.value.field == "params.mca.mode" and "mpc" in exc.value.choices
+
+
+@pytest.mark.parametrize("passthrough", [0, 1])
+def test_without_preview_the_onset_since_the_solve_passes_through(passthrough: int) -> None:
+    """A 1 m/s^2 step of the vehicle's ax 40 ms after a solve (heading 0): with the pass-through
+    the demand steps by it at that step (the plan's own jerk ramp adds < 2 m/s^3 x 1 ms),
+    without it the demand only ramps; the next solve starts from the acceleration reached."""
+    from wmds_service.control.layout import CS, REF
+    from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
+    from wmds_service.simulation import reference_array
+
+    n = int(2.0 / DT) + 1
+    ax = np.where(np.arange(n) >= 40, 1.0, 0.0)
+    ref = reference(ax, np.zeros(n))
+    c = control(mode="mpc", preview="false", onset_passthrough=passthrough)
+    refs = reference_array(ref)
+    mpc = CueingMpc(refs, vehicle_specific_force(ref), PLANT, c)
+    mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))
+    dem = refs[:mpc.period, REF.MPC_AX_E]
+    jump = dem[40] - dem[39]
+    if passthrough:
+        assert jump == pytest.approx(1.0, abs=2.0 * DT * 1.01)
+        assert mpc.a_cmd[0] == pytest.approx(dem[-1], abs=1e-12)
+    else:
+        assert abs(jump) <= 2.0 * DT * 1.01

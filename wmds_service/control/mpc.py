@@ -701,6 +701,34 @@ class CueingMpc:
         apply_plan(self.refs, k0, k1, float(p[ui]), float(p[ui + 1]), float(p[ui + 2]),
                    float(p[ui + 3]), self.a_cmd, th, w, self.limits.accel_m_s2,
                    tc.max_acc_rad_s2, tc.max_rate_rad_s, tc.max_angle_rad, self.dt)
+        if not self.preview and self.control.mca.onset_passthrough:
+            self._pass_onset(k0, k1, psi)
+
+    def _pass_onset(self, k0: int, k1: int, psi: float) -> None:
+        """Without preview: add to the planned acceleration, per step, what the vehicle's
+        specific force has changed since the solve (the onset the plan could not know),
+        turned into the earth frame; the next solve starts from the acceleration so reached
+        (and predicts from the new value)."""
+        kmax = self.f_veh.shape[0]
+        kk = np.minimum(np.arange(k0, k1), kmax - 1)
+        t = (kk - k0) * self.dt
+        tau = self.control.mca.prediction_decay_s
+        decay = np.exp(-t / tau) if tau > 0 else np.ones(t.shape[0])
+        k0c = min(k0, kmax - 1)
+        resid = self.f_veh[kk] - self.f_veh[k0c][None, :]  # the change since the solve
+        r = self.yaw_rate[k0c]
+        heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
+        c, sn = np.cos(heading), np.sin(heading)
+        ex = c * resid[:, 0] - sn * resid[:, 1]
+        ey = sn * resid[:, 0] + c * resid[:, 1]
+        self.refs[k0:k1, REF.MPC_AX_E] += ex
+        self.refs[k0:k1, REF.MPC_AY_E] += ey
+        # the next solve starts from it: scaled into the QP's acceleration octagon, so that
+        # holding it is feasible whatever the jerk bound
+        a = self.a_cmd + np.array([ex[-1], ey[-1]])
+        on, od = _octagon()
+        reach = float(np.max(on @ a)) / (self.limits.accel_m_s2 * od)
+        self.a_cmd[:] = a / reach if reach > 1.0 else a
 
     def observe(self, k0: int, k1: int, outputs: NDArray[np.floating],
                 diagnostics: NDArray[np.floating]) -> None:

@@ -149,6 +149,7 @@ class Mca:
     stage_growth: float = 1.5
     horizon_s: float = 3.0
     prediction_decay_s: float = 1.0
+    onset_passthrough: int = 1
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
     hall_y_m: float = 0.0
