@@ -6,11 +6,13 @@ the base out with fixed gains, whatever the hall allows. This MCA plans, every
 so that what the driver *perceives* (the otolith model of :mod:`wmds_service.perception` on
 the specific force, the canals' mid band on the tilt rates) follows what the vehicle's driver
 perceives, inside the hall and the platform's capability. The plan is a sparse QP solved by
-OSQP, warm-started from the previous solve; the compiled loop applies it per 1 ms step through
-the reference rows (``REF.MPC_*``, :func:`.cueing.mpc_demand`), so the motion control behind
-it is the same as for the classical MCA.
+PIQP (interior point, :class:`PiqpBackend`) or OSQP (ADMM, warm-started, :class:`OsqpBackend`;
+``mca.solver``); :func:`apply_plan` writes its first stage per 1 ms step into the reference
+rows (``REF.MPC_*``, :func:`.cueing.mpc_demand`), so the motion control behind it is the same
+as for the classical MCA.
 
-Formulation (``h = mca.step_s``, ``N = horizon_s / h`` stages, heading known per stage):
+Formulation (N stages of lengths ``h_k``: the first ``mca.step_s``, growing by
+``mca.stage_growth`` over ``mca.horizon_s``, :func:`stage_steps`; heading known per stage):
 
 * state (14): base position p, velocity v, acceleration a (earth frame, 2 each), tilt angles
   theta = (tilt_x, tilt_y) and rates w (platform frame), and the otolith model's state (2 per
@@ -21,13 +23,17 @@ Formulation (``h = mca.step_s``, ``N = horizon_s / h`` stages, heading known per
   ``R(-psi_k) (a + h/2 j) + g (theta + h/2 w + h^2/6 u)`` (``sin theta ~ theta``: 0.7 % at
   0.2 rad); psi_k the platform heading, which follows the vehicle's (yaw is passed in full),
   so the model is linear time-varying and only these coefficients change between solves;
-* cost (per stage, times h): w_perceived (C z)^2 / thr^2 per axis, w_tilt_rate w^2 / thr^2
+* cost (per stage, times h_k): w_perceived (C z)^2 / thr^2 per axis, w_tilt_rate w^2 / thr^2
   (roll, pitch), w_tilt |theta|^2, washout w_p |p|^2 + w_v |v|^2, terminal W_p |p_N|^2 +
   W_v |v_N|^2, w_j |j|^2, w_u |u|^2, the hall slack w_s (s + s^2);
 * constraints: the hall (circle: an inscribed ``hall_faces``-gon; rectangle: its 4 sides) less
   ``hall_margin_m``, softened by one slack per stage; |a| and |j| in an inscribed octagon of the
   platform limits (:func:`platform_limits`); |theta| <= tilt.max_angle_rad, |w| <=
   tilt.max_rate_rad_s, |u| <= tilt.max_acc_rad_s2 per axis (paper §3.1 thresholds).
+
+Without preview the vehicle's current specific force is predicted to decay
+(``mca.prediction_decay_s``), and its change since the solve is passed through per step
+(``mca.onset_passthrough``, :meth:`CueingMpc._pass_onset`).
 
 A solve that fails or stops at ``max_iter`` never leaves the platform without a command: the
 previous plan continues (shifted to the current time) for at most ``fallback_hold_s``, then the
