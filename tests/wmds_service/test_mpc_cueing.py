@@ -328,3 +328,32 @@ def test_without_preview_the_onset_since_the_solve_passes_through(passthrough: i
         assert mpc.a_cmd[0] == pytest.approx(dem[-1], abs=1e-12)
     else:
         assert abs(jump) <= 2.0 * DT * 1.01
+
+
+@pytest.mark.parametrize("along", [0, 1])
+def test_jerk_bound_along_and_across_the_force(along: int) -> None:
+    """The base already accelerates at 1.5 m/s^2 along x and the vehicle brakes at 3 m/s^2
+    with a lateral 1 m/s^2 onset: with mca.jerk_along_force the plan may change the force
+    along its direction at the tire's rate (13.5 m/s^3) but turns it at most at the MC's crawl
+    bound (2 m/s^3); without it, the crawl bound holds both ways (octagon)."""
+    from wmds_service.control.layout import CS
+    from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
+    from wmds_service.simulation import reference_array
+
+    n = int(4.0 / DT) + 1
+    ref = reference(np.full(n, -3.0), np.full(n, 1.0))
+    c = control(mode="mpc", jerk_along_force=along)
+    mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
+    mpc.a_cmd[:] = (1.5, 0.0)
+    mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))
+    assert mpc.stats.solved == 1 and mpc.plan is not None
+    jx, jy = mpc.plan[mpc._ui(0, 0)], mpc.plan[mpc._ui(0, 1)]
+    slow = c.mc.steer_jerk_limit_m_s3
+    if along:
+        assert jx < -1.5 * slow  # braking faster than the crawl bound, along the force
+        assert abs(jy) <= slow * 1.01
+        lo, hi = mpc._jerk_bounds(np.array([[1.5, 0.0], [0.1, 0.0]] + [[0.0, 0.0]] * (mpc.n - 2)))
+        assert hi[0].tolist() == pytest.approx([mpc.limits.jerk_along_m_s3, slow])
+        assert hi[1].tolist() == pytest.approx([slow / math.sqrt(2)] * 2)  # below the hold force
+    else:
+        assert math.hypot(jx, jy) <= slow * 1.01

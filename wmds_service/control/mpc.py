@@ -84,7 +84,9 @@ class PlatformLimits:
     accel_motor_m_s2: float  # 3 T_max / (r m): every hub motor at its torque limit
     force_rate_1_s: float  # v_low / sigma_alpha: the tire's force build-up rate
     accel_m_s2: float  # what the MPC may use: fraction x min of the two
-    jerk_m_s3: float  # min(accel x force rate, the MC's crawl jerk bound)
+    jerk_m_s3: float  # min(accel x force rate, the MC's crawl jerk bound): turning the force
+    jerk_along_m_s3: float  # accel x force rate: changing the force along its direction
+    force_direction_m_s2: float  # below: the wheels hold their steer (mc.hold_force_n)
 
 
 def platform_limits(plant: PlantParams, control: ControlParams) -> PlatformLimits:
@@ -112,8 +114,10 @@ def platform_limits(plant: PlantParams, control: ControlParams) -> PlatformLimit
     j = a * rate
     if control.mc.steer_jerk_limit_m_s3 > 0.0:  # what the MC's steering follows at a crawl
         j = min(j, control.mc.steer_jerk_limit_m_s3)
+    a_dir = 3.0 * control.mc.hold_force_n / plant.mass.total_mass_kg
     return PlatformLimits(accel_friction_m_s2=a_fric, accel_motor_m_s2=a_motor,
-                          force_rate_1_s=rate, accel_m_s2=a, jerk_m_s3=j)
+                          force_rate_1_s=rate, accel_m_s2=a, jerk_m_s3=j,
+                          jerk_along_m_s3=a * rate, force_direction_m_s2=a_dir)
 
 
 def hall_faces(control: ControlParams) -> tuple[FloatArray, FloatArray]:
@@ -262,6 +266,7 @@ class OsqpBackend:
 
         self._status_ok = osqp.SolverStatus.OSQP_SOLVED
         self.psi_idx = psi_idx
+        self.update_g = True  # (l, u and the indexed entries are updated on every solve)
         self.max_iter = int(mca.max_iter)
         self.solver = (factory or osqp.OSQP)()
         self.solver.setup(p, q, a, lo, hi, warm_starting=True, polishing=False, verbose=False,
@@ -318,7 +323,12 @@ class PiqpBackend:
         self.a_eq = sp.csc_matrix((self.a_data[self.eq_src], eq_marker.indices,
                                    eq_marker.indptr), shape=eq_marker.shape)
         self.psi_idx = psi_idx
-        g = sp.csc_matrix(ar[self.ineq])
+        g_marker = sp.csc_matrix(marker[self.ineq])
+        g_marker.sort_indices()
+        self.g_src = g_marker.data.astype(np.int64) - 1
+        g = sp.csc_matrix((self.a_data[self.g_src], g_marker.indices, g_marker.indptr),
+                          shape=g_marker.shape)
+        self.g = g
         self.solver = factory() if factory is not None else piqp.SparseSolver()
         st = self.solver.settings
         st.verbose = False
@@ -328,7 +338,7 @@ class PiqpBackend:
         xl, xu = self._bounds(lo, hi)
         self.solver.setup(sp.csc_matrix(p), q, self.a_eq, lo[self.eq], g, lo[self.ineq],
                           hi[self.ineq], xl, xu)
-        self.fresh = True
+        self.update_g = True
 
     def _bounds(self, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
         xl = np.full(self.nz, -np.inf)
@@ -341,8 +351,14 @@ class PiqpBackend:
               cold: bool) -> tuple[bool, FloatArray | None, int]:
         self.a_data[self.psi_idx] = a_vals
         self.a_eq.data[:] = self.a_data[self.eq_src]
-        # the bounds do not change between solves; only A_eq and b do
-        self.solver.update(A=self.a_eq, b=lo[self.eq])
+        # the variable bounds do not change between solves, G and its bounds only with
+        # mca.jerk_along_force (the jerk rows turn with the force)
+        if self.update_g:
+            self.g.data[:] = self.a_data[self.g_src]
+            self.solver.update(A=self.a_eq, b=lo[self.eq], G=self.g, h_l=lo[self.ineq],
+                               h_u=hi[self.ineq])
+        else:
+            self.solver.update(A=self.a_eq, b=lo[self.eq])
         status = self.solver.solve()
         x = np.asarray(self.solver.result.x)
         return status == self._status_ok, x, int(self.solver.result.info.iter)
@@ -399,8 +415,14 @@ class CueingMpc:
         self.plan_k = 0
         self.hold_steps = int(round(m.fallback_hold_s / self.dt))
         self._build(sp)
+        self.along = bool(m.jerk_along_force)
+        if self.along:
+            self.l[self.jerk_rows], self.u[self.jerk_rows] = self._jerk_bounds(
+                np.zeros((self.n, 2)))
+            self.A.data[self.jerk_idx] = self._jerk_coefficients(np.zeros((self.n, 2)))
         self.backend = BACKENDS[int(m.solver)](self.P, self.q, self.A, self.l, self.u,
-                                               self.psi_idx, m, solver_factory)
+                                               self.var_idx, m, solver_factory)
+        self.backend.update_g = self.along
 
     # ---- QP structure ------------------------------------------------------------------
     def _xi(self, k: int, j: int) -> int:
@@ -561,8 +583,21 @@ class CueingMpc:
             for ax in range(2):
                 ent(new_row(-tc.max_angle_rad, tc.max_angle_rad), self._xi(k, ITH + ax), 1.0)
                 ent(new_row(-tc.max_rate_rad_s, tc.max_rate_rad_s), self._xi(k, IW + ax), 1.0)
+        # jerk: along the force direction of each stage (from the previous plan) and across
+        # it, the coefficients set per solve (:meth:`_jerk_rows`)
+        # (mca.jerk_along_force; else the octagon of the crawl bound)
+        self.jerk_entries: list[tuple[int, int, int, int, int]] = []  # row col kind comp k
+        along = bool(m.jerk_along_force)
+        self.jerk_rows = np.empty((n, 2 if along else 0), dtype=np.int64)
         for k in range(n):
-            for f in range(half):
+            for kind in range(2 if along else 0):
+                b = lim.jerk_m_s3 * od
+                r = new_row(-b, b)
+                self.jerk_rows[k, kind] = r
+                for comp in range(2):
+                    ent(r, self._ui(k, comp), 1.0)  # placeholder, set per solve
+                    self.jerk_entries.append((r, self._ui(k, comp), kind, comp, k))
+            for f in range(0 if along else half):
                 b = lim.jerk_m_s3 * od
                 r = new_row(-b, b)
                 ent(r, self._ui(k, 0), on[f, 0])
@@ -595,18 +630,28 @@ class CueingMpc:
         self.A = a
         self.l = np.asarray(lo, dtype=np.float64)
         self.u = np.asarray(hi, dtype=np.float64)
-        # where the heading-dependent entries sit in A.data (column-major)
-        idx = np.empty(len(self.psi_entries), dtype=np.int64)
-        for e, (r, col, _, _, _) in enumerate(self.psi_entries):
-            start, stop = a.indptr[col], a.indptr[col + 1]
-            pos = start + int(np.searchsorted(a.indices[start:stop], r))
-            if a.indices[pos] != r:
-                raise AssertionError("heading entry not found in the QP matrix")
-            idx[e] = pos
-        self.psi_idx = idx
+
+        def positions(entries: list[tuple[int, int, int, Any, int]]) -> NDArray[np.int64]:
+            """Where the (row, col, ...) entries sit in A.data (column-major)."""
+            idx = np.empty(len(entries), dtype=np.int64)
+            for e, (r, col, *_) in enumerate(entries):
+                start, stop = a.indptr[col], a.indptr[col + 1]
+                pos = start + int(np.searchsorted(a.indices[start:stop], r))
+                if a.indices[pos] != r:
+                    raise AssertionError("varying entry not found in the QP matrix")
+                idx[e] = pos
+            return idx
+
+        self.psi_idx = positions(self.psi_entries)
         self.psi_kind = np.array([e[2] for e in self.psi_entries])
         self.psi_scale = np.array([e[3] * dscale[e[1]] for e in self.psi_entries])
         self.psi_stage = np.array([e[4] for e in self.psi_entries])
+        self.jerk_idx = positions(self.jerk_entries)  # type: ignore[arg-type]
+        self.jerk_kind = np.array([e[2] for e in self.jerk_entries])
+        self.jerk_comp = np.array([e[3] for e in self.jerk_entries])
+        self.jerk_stage = np.array([e[4] for e in self.jerk_entries])
+        self.jerk_scale = np.array([dscale[e[1]] for e in self.jerk_entries])
+        self.var_idx = np.concatenate((self.psi_idx, self.jerk_idx))
 
     # ---- per solve -----------------------------------------------------------------------
     def _state(self, cs: FloatArray, x_true: FloatArray) -> tuple[float, float, float, float,
@@ -641,6 +686,43 @@ class CueingMpc:
         heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
         return f, heading
 
+    def _force_directions(self, k0: int) -> FloatArray:
+        """(N, 2) the base acceleration the previous plan has at each new stage's middle
+        (the current command without one): the direction the wheels' forces point."""
+        mid = self.offsets[:-1] + self.steps / 2
+        if self.plan is None:
+            return np.tile(self.a_cmd, (self.n, 1))
+        t = mid + (k0 - self.plan_k)
+        nodes = self.plan[:(self.n + 1) * NX].reshape(self.n + 1, NX)
+        return np.column_stack((np.interp(t, self.offsets, nodes[:, IA]),
+                                np.interp(t, self.offsets, nodes[:, IA + 1])))
+
+    def _unit(self, acc: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        norm = np.hypot(acc[:, 0], acc[:, 1])
+        known = norm >= self.limits.force_direction_m_s2
+        e = np.where(known[:, None], acc / np.maximum(norm, 1e-12)[:, None],
+                     np.array([math.sqrt(0.5), math.sqrt(0.5)]))
+        return e, known
+
+    def _jerk_coefficients(self, acc: FloatArray) -> FloatArray:
+        """The jerk rows' entries: (e_x, e_y) along the force, (-e_y, e_x) across it."""
+        e, _ = self._unit(acc)
+        coef = np.stack((np.stack((e[:, 0], e[:, 1]), axis=1),
+                         np.stack((-e[:, 1], e[:, 0]), axis=1)), axis=1)  # (N, kind, comp)
+        return coef[self.jerk_stage, self.jerk_kind, self.jerk_comp] * self.jerk_scale
+
+    def _jerk_bounds(self, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(N, 2) bounds of the jerk rows: along a known force direction the tire's build-up
+        rate, across it the MC's crawl bound; without a direction (a force below the hold
+        force) the crawl bound on both (a square inside its circle)."""
+        _, known = self._unit(acc)
+        lim = self.limits
+        slow = lim.jerk_m_s3
+        b = np.empty((self.n, 2))
+        b[:, 0] = np.where(known, max(lim.jerk_along_m_s3, slow), slow / math.sqrt(2.0))
+        b[:, 1] = np.where(known, slow, slow / math.sqrt(2.0))
+        return -b, b
+
     def _observe_start(self, k0: int, sim_f0: FloatArray) -> None:
         if not self.z_started:
             e0 = self.f_veh[k0] - sim_f0
@@ -664,6 +746,9 @@ class CueingMpc:
         # R(-psi): row 0 (x) = [c, s], row 1 (y) = [-s, c]; kind = axis * 2 + source
         coef = np.stack((cps, sps, -sps, cps), axis=1)  # (N, 4)
         ax_vals = coef[self.psi_stage, self.psi_kind] * self.psi_scale
+        if self.along:
+            acc = self._force_directions(k0)
+            ax_vals = np.concatenate((ax_vals, self._jerk_coefficients(acc)))
         lo = self.l
         hi = self.u
         lo[self.rows_init:self.rows_init + NX] = x0
@@ -673,6 +758,8 @@ class CueingMpc:
                                 bd[:, 1] * f[:, 1]))
         lo[self.oto_rows] = rhs
         hi[self.oto_rows] = rhs
+        if self.along:
+            lo[self.jerk_rows], hi[self.jerk_rows] = self._jerk_bounds(acc)
         t0 = time.perf_counter()
         c0 = time.thread_time()
         ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0)
