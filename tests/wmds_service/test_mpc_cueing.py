@@ -357,3 +357,28 @@ def test_jerk_bound_along_and_across_the_force(along: int) -> None:
         assert hi[1].tolist() == pytest.approx([slow / math.sqrt(2)] * 2)  # below the hold force
     else:
         assert math.hypot(jx, jy) <= slow * 1.01
+
+
+def test_mpc_mode_keeps_the_heading_on_the_vehicles_at_a_crawl() -> None:
+    """The vehicle crawls at 0.2 m/s and turns 0.4 rad (smooth 2 s ramp). The classical MCA's
+    yaw-orientation feedback fades out below mc.low_speed_m_s, so its heading error stays;
+    the MPC plans with the heading on the vehicle's and keeps the feedback at every speed."""
+    from wmds_service.control.params import get_setup as setup_named
+
+    n = int(6.0 / DT) + 1
+    t = np.arange(n) * DT
+    s = np.clip((t - 1.0) / 2.0, 0.0, 1.0)
+    yaw = 0.4 * (3 * s ** 2 - 2 * s ** 3)
+    r = np.gradient(yaw, DT)
+    v = np.full(n, 0.2)
+    ref = ReferenceMotion(name="crawl-turn", source="test", description="", dt_s=DT, t_s=t,
+                          x_m=np.cumsum(v * np.cos(yaw)) * DT, y_m=np.cumsum(v * np.sin(yaw)) * DT,
+                          yaw_rad=yaw, speed_m_s=v, ax_m_s2=np.zeros(n), ay_m_s2=v * r,
+                          yaw_rate_rad_s=r, yaw_acc_rad_s2=np.gradient(r, DT))
+    end = {}
+    for mode in ("classical", "mpc"):
+        res = simulate(ref, setup_named("dynCLC"), PLANT, control(mode=mode),
+                       record_dtype=np.float64)
+        end[mode] = abs(res.states[-1, X.PSI] - yaw[-1])
+    assert end["classical"] > 0.03  # the faded feedback leaves it
+    assert end["mpc"] < 0.02 and end["mpc"] < 0.5 * end["classical"]
