@@ -382,3 +382,31 @@ def test_mpc_mode_keeps_the_heading_on_the_vehicles_at_a_crawl() -> None:
         end[mode] = abs(res.states[-1, X.PSI] - yaw[-1])
     assert end["classical"] > 0.03  # the faded feedback leaves it
     assert end["mpc"] < 0.02 and end["mpc"] < 0.5 * end["classical"]
+
+
+def test_apply_plan_holds_the_tilt_bounds_and_matches_plain_python() -> None:
+    """The per-step apply kernel: a tilt acceleration far past its bound from near the angle
+    limit stops on the limit without exceeding the rate or acceleration bounds; the compiled
+    kernel gives the plain-Python function's rows bit for bit."""
+    from wmds_service.control.layout import REF
+    from wmds_service.control.mpc import apply_plan
+
+    c = load_control_params().tilt
+    rows = []
+    for fn in (getattr(apply_plan, "py_func", apply_plan), apply_plan):
+        refs = np.zeros((3000, REF.N))
+        a = np.array([0.5, 0.0])
+        th = np.array([0.15, -0.05])
+        w = np.array([0.08, 0.0])
+        fn(refs, 0, 3000, 2.0, 30.0, 5.0, -5.0, a, th, w, 2.2, c.max_acc_rad_s2,
+           c.max_rate_rad_s, c.max_angle_rad, DT)
+        rows.append(refs)
+        tilt = np.concatenate(([0.15], refs[:, REF.MPC_TILT_X]))
+        rate = np.concatenate(([0.08], refs[:, REF.MPC_TILT_X_RATE]))
+        assert tilt.max() <= c.max_angle_rad + 1e-15
+        assert tilt[-1] >= c.max_angle_rad - 1e-6 and abs(rate[-1]) < 1e-3  # at rest on it
+        assert np.abs(rate).max() <= c.max_rate_rad_s + 1e-15
+        assert np.abs(np.diff(rate)).max() <= c.max_acc_rad_s2 * DT * (1 + 1e-9)
+        acc = np.hypot(refs[:, REF.MPC_AX_E], refs[:, REF.MPC_AY_E])
+        assert acc.max() <= 2.2 + 1e-12 and acc[-1] == pytest.approx(2.2)
+    np.testing.assert_array_equal(rows[0], rows[1])
