@@ -330,19 +330,21 @@ def test_without_preview_the_onset_since_the_solve_passes_through(passthrough: i
         assert abs(jump) <= 2.0 * DT * 1.01
 
 
-@pytest.mark.parametrize("along", [0, 1])
-def test_jerk_bound_along_and_across_the_force(along: int) -> None:
+@pytest.mark.parametrize(("setting", "preview", "along"), [
+    (0, "true", 0), (1, "true", 1), (2, "true", 0), (2, "false", 1), (0, "false", 0)])
+def test_jerk_bound_along_and_across_the_force(setting: int, preview: str, along: int) -> None:
     """The base already accelerates at 1.5 m/s^2 along x and the vehicle brakes at 3 m/s^2
     with a lateral 1 m/s^2 onset: with mca.jerk_along_force the plan may change the force
     along its direction at the tire's rate (13.5 m/s^3) but turns it at most at the MC's crawl
-    bound (2 m/s^3); without it, the crawl bound holds both ways (octagon)."""
+    bound (2 m/s^3); without it, the crawl bound holds both ways (octagon). Setting 2: only
+    without preview."""
     from wmds_service.control.layout import CS
     from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
     from wmds_service.simulation import reference_array
 
     n = int(4.0 / DT) + 1
     ref = reference(np.full(n, -3.0), np.full(n, 1.0))
-    c = control(mode="mpc", jerk_along_force=along)
+    c = control(mode="mpc", jerk_along_force=setting, preview=preview)
     mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
     mpc.a_cmd[:] = (1.5, 0.0)
     mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))

@@ -142,6 +142,12 @@ def _octagon() -> tuple[FloatArray, float]:
     return np.column_stack((np.cos(ang), np.sin(ang))), math.cos(math.pi / OCTAGON)
 
 
+def jerk_along(mca: Any) -> bool:
+    """Whether the jerk bound is split along/across the force (``mca.jerk_along_force``: 0
+    never, 1 always, 2 only without preview, where the plan cannot anticipate an onset)."""
+    return mca.jerk_along_force == 1 or (mca.jerk_along_force == 2 and not mca.preview)
+
+
 def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:
     """Loop steps per MPC stage: the first ``mca.step_s``, each next one ``mca.stage_growth``
     times longer (rounded to whole steps), until ``mca.horizon_s`` is covered; a remainder
@@ -415,7 +421,7 @@ class CueingMpc:
         self.plan_k = 0
         self.hold_steps = int(round(m.fallback_hold_s / self.dt))
         self._build(sp)
-        self.along = bool(m.jerk_along_force)
+        self.along = jerk_along(m)
         if self.along:
             self.l[self.jerk_rows], self.u[self.jerk_rows] = self._jerk_bounds(
                 np.zeros((self.n, 2)))
@@ -587,7 +593,7 @@ class CueingMpc:
         # it, the coefficients set per solve (:meth:`_jerk_rows`)
         # (mca.jerk_along_force; else the octagon of the crawl bound)
         self.jerk_entries: list[tuple[int, int, int, int, int]] = []  # row col kind comp k
-        along = bool(m.jerk_along_force)
+        along = jerk_along(m)
         self.jerk_rows = np.empty((n, 2 if along else 0), dtype=np.int64)
         for k in range(n):
             for kind in range(2 if along else 0):

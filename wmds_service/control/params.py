@@ -150,7 +150,7 @@ class Mca:
     horizon_s: float = 3.0
     prediction_decay_s: float = 1.0
     onset_passthrough: int = 1
-    jerk_along_force: int = 0
+    jerk_along_force: int = 2
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
     hall_y_m: float = 0.0
@@ -269,9 +269,11 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.mode", "must be classical (0) or mpc (1)", tuple(MCA_MODES))
     if m.preview not in (0, 1):
         raise ParameterError("mca.preview", "must be 0/false or 1/true")
-    for name in ("onset_passthrough", "jerk_along_force"):
-        if getattr(m, name) not in (0, 1):
-            raise ParameterError(f"mca.{name}", "must be 0 (off) or 1 (on)")
+    if m.onset_passthrough not in (0, 1):
+        raise ParameterError("mca.onset_passthrough", "must be 0 (off) or 1 (on)")
+    if m.jerk_along_force not in (0, 1, 2):
+        raise ParameterError("mca.jerk_along_force",
+                             "must be 0 (never), 1 (always) or 2 (only without preview)")
     if m.solver not in MPC_SOLVERS.values():
         raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
