@@ -109,14 +109,17 @@ def controller_step(
     fade = smoothstep(speed / c[C.V_LOW])  # the low-speed band of the feedback
     # the model-predictive MCA plans with the platform heading on the vehicle's at every
     # speed (its rotation R(-psi_k), mpc.py): its yaw feedback does not fade at a crawl
-    yaw_fade = 1.0 if c[C.MCA_MODE] != 0.0 and ref[REF.MPC_ON] != 0.0 else fade
+    # speed (its rotation R(-psi_k), mpc.py): its yaw feedback does not fade at a crawl, and
+    # the PI re-alignment gate (issue #11) stays off under its jerk-bounded plan
+    mpc_step = c[C.MCA_MODE] != 0.0 and ref[REF.MPC_ON] != 0.0
+    yaw_fade = 1.0 if mpc_step else fade
     yaw_dem = yaw_demand(ref, c, psi, r, yaw_fade)
     ax_cmd = ax_dem
     ay_cmd = ay_dem
     yaw_cmd = yaw_dem
     if c[C.CLOSED] != 0.0:
         ax_cmd, ay_cmd, yaw_cmd = pi_rejection(cs, cs_new, y_meas, c, speed, ax_dem, ay_dem,
-                                               yaw_dem)
+                                               yaw_dem, not mpc_step)
     cs_new[CS.AX_DEM_PREV] = ax_dem
     cs_new[CS.AY_DEM_PREV] = ay_dem
     cs_new[CS.YAW_DEM_PREV] = yaw_dem

@@ -34,7 +34,7 @@ def yaw_demand(ref: FloatArray, c: FloatArray, psi: float, yaw_rate: float,
 @inline_kernel
 def pi_rejection(
     cs: FloatArray, cs_new: FloatArray, y_meas: FloatArray, c: FloatArray, speed: float,
-    ax_dem: float, ay_dem: float, yaw_dem: float,
+    ax_dem: float, ay_dem: float, yaw_dem: float, realign_gated: bool,
 ) -> tuple[float, float, float]:
     """PI disturbance rejection on the measured accelerations (paper §3.4.3, Fig. 8).
 
@@ -42,8 +42,9 @@ def pi_rejection(
     ``mc.low_speed_m_s`` the base has no lateral authority (no slip without motion), so they
     leak toward zero (time constant :data:`STANDSTILL_LEAK_S` at standstill) instead of
     winding up; with washout on, the ax, ay integral gains also scale with speed below
-    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle), and all three stop and leak
-    while the wheels re-align (:func:`realign_gate`). Returns the commands (ax, ay [m/s²], yaw
+    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle), and with ``realign_gated``
+    (the classical MCA's steps) all three stop and leak while the wheels re-align
+    (:func:`realign_gate`). Returns the commands (ax, ay [m/s²], yaw
     acceleration [rad/s²]) to MC.
     """
     dt = c[C.DT]
@@ -64,7 +65,10 @@ def pi_rejection(
         ks = speed / c[C.KI_V_FULL]
     kz = 1.0
     leak_g = leak
-    if c[C.WO_ON] != 0.0 and c[C.REALIGN_RAD] > 0.0:
+    # not under a model-predictive plan, which is jerk-bounded (the crawl bound) and keeps the
+    # heading on the vehicle's at every speed (closed_loop.py): with the gate there a 0.4 rad
+    # turn at 0.2 m/s ends 0.05 rad off instead of 0.01
+    if realign_gated and c[C.WO_ON] != 0.0 and c[C.REALIGN_RAD] > 0.0:
         gate = realign_gate(cs[CS.STEER_MIS], c[C.REALIGN_RAD])
         ks *= gate
         kz = gate
