@@ -34,7 +34,7 @@ def yaw_demand(ref: FloatArray, c: FloatArray, psi: float, yaw_rate: float,
 @inline_kernel
 def pi_rejection(
     cs: FloatArray, cs_new: FloatArray, y_meas: FloatArray, c: FloatArray, speed: float,
-    ax_dem: float, ay_dem: float, yaw_dem: float, realign_gated: bool,
+    ax_dem: float, ay_dem: float, yaw_dem: float, classical_step: bool,
 ) -> tuple[float, float, float]:
     """PI disturbance rejection on the measured accelerations (paper §3.4.3, Fig. 8).
 
@@ -42,9 +42,10 @@ def pi_rejection(
     ``mc.low_speed_m_s`` the base has no lateral authority (no slip without motion), so they
     leak toward zero (time constant :data:`STANDSTILL_LEAK_S` at standstill) instead of
     winding up; with washout on, the ax, ay integral gains also scale with speed below
-    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle), and with ``realign_gated``
-    (the classical MCA's steps) all three stop and leak while the wheels re-align
-    (:func:`realign_gate`). Returns the commands (ax, ay [m/s²], yaw
+    ``pi.ki_full_speed_m_s`` (issue #11: the crawl limit cycle; ``pi.ki_full_speed_mpc_m_s``
+    when not ``classical_step``, a step of a model-predictive plan), and on the classical
+    MCA's steps all three stop and leak while the wheels re-align (:func:`realign_gate`).
+    Returns the commands (ax, ay [m/s²], yaw
     acceleration [rad/s²]) to MC.
     """
     dt = c[C.DT]
@@ -61,14 +62,15 @@ def pi_rejection(
     # margin). With washout only: there the base crawls under the vehicle's full demand;
     # full-scale runs (paper §4) keep the paper's constant gains.
     ks = 1.0
-    if c[C.WO_ON] != 0.0 and speed < c[C.KI_V_FULL]:
-        ks = speed / c[C.KI_V_FULL]
+    v_full = c[C.KI_V_FULL] if classical_step else c[C.KI_V_FULL_MPC]
+    if c[C.WO_ON] != 0.0 and speed < v_full:
+        ks = speed / v_full
     kz = 1.0
     leak_g = leak
     # not under a model-predictive plan, which is jerk-bounded (the crawl bound) and keeps the
     # heading on the vehicle's at every speed (closed_loop.py): with the gate there a 0.4 rad
     # turn at 0.2 m/s ends 0.05 rad off instead of 0.01
-    if realign_gated and c[C.WO_ON] != 0.0 and c[C.REALIGN_RAD] > 0.0:
+    if classical_step and c[C.WO_ON] != 0.0 and c[C.REALIGN_RAD] > 0.0:
         gate = realign_gate(cs[CS.STEER_MIS], c[C.REALIGN_RAD])
         ks *= gate
         kz = gate

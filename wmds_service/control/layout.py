@@ -192,4 +192,5 @@ class C(IntEnum):
     MCA_MODE = 73  # 0 classical (tilt coordination + washout), 1 model-predictive (McaMode)
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
-    N = 76
+    KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
+    N = 77

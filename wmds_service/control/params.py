@@ -136,6 +136,7 @@ class PI:
     ki_full_speed_m_s: float = 3.0
     realign_angle_rad: float = 0.1
     realign_leak_s: float = 0.5
+    ki_full_speed_mpc_m_s: float = 2.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -408,6 +409,7 @@ def build_control_vector(
     c[C.ILIM_A] = pi.integrator_limit_m_s2
     c[C.ILIM_YAW] = pi.integrator_limit_rad_s2
     c[C.KI_V_FULL] = pi.ki_full_speed_m_s
+    c[C.KI_V_FULL_MPC] = pi.ki_full_speed_mpc_m_s
     c[C.REALIGN_RAD] = pi.realign_angle_rad
     c[C.REALIGN_LEAK_S] = pi.realign_leak_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m

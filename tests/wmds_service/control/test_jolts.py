@@ -295,6 +295,29 @@ def test_full_scale_integrators_ignore_the_steer_gap() -> None:
     assert a[CS.I_AX] == pytest.approx(leak * 0.8 + c[C.KI_AX] * dt, rel=1e-12)
 
 
+def test_a_model_predictive_step_has_its_own_schedule_and_no_gate() -> None:
+    """Under an MPC plan (classical_step False) the ax integrator takes the gain schedule of
+    pi.ki_full_speed_mpc_m_s and no re-alignment gate: with the steer gap far past
+    pi.realign_angle_rad a classical step integrates nothing, an MPC step (v / v_full_mpc)
+    Ki e dt."""
+    from wmds_service.control.feedback import pi_rejection
+
+    _, _, c, _, _ = _step(1.0, {"washout.enabled": 1, "tilt.enabled": 0})
+    assert c[C.KI_V_FULL_MPC] != c[C.KI_V_FULL]
+    cs = np.zeros(CS.N)
+    cs[CS.AX_DEM_PREV] = 1.0
+    cs[CS.STEER_MIS] = 5.0 * c[C.REALIGN_RAD]
+    y = np.zeros(Y.N)
+    out = {}
+    for classical in (True, False):
+        cs_new = np.zeros(CS.N)
+        pi_rejection(cs, cs_new, y, c, 1.0, 0.0, 0.0, 0.0, classical)
+        out[classical] = cs_new[CS.I_AX]
+    assert out[True] == 0.0
+    assert out[False] == pytest.approx(1.0 / c[C.KI_V_FULL_MPC] * c[C.KI_AX] * c[C.DT],
+                                       rel=1e-12)
+
+
 def test_steer_gap_is_the_largest_target_minus_measured_angle() -> None:
     """Rolling straight at 3 m/s, the washout braking along x: every wheel's target is 0
     (eq. 8: velocity heading 0, no lateral force); with the encoders at 0.05, -0.2, 0.1 rad
