@@ -2,7 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python benchmarks/urban_jerk.py [--setup dynCLC] [--set key=value ...]
                                                            [--scenarios a,b] [--json out.json]
-                                                           [--resolve]
+                                                           [--resolve] [--perturb]
 
 For each SUMO and highway-env scenario: the reference's ``jerk_p99_abs`` (as in
 ``metrics.json``: ``wmds_service.scenarios.path_reference.reference_quality``), the same 2-D
@@ -18,6 +18,11 @@ of issue #11 switched off, which reproduces the code before the jolt work:
 ``results/urban_jerk_before.json``) and after (the defaults plus ``--set``), and prints the
 issue's resolve table with the RMS changes against before and the target check
 (jerk p99 <= 2 ref + 1 and every RMS error at most 5 % above before).
+
+``--perturb`` asks how firmly that check stands: it repeats the after runs with each of
+:data:`PERTURB_KEYS` moved by -1 % and +1 % (one at a time, from its value in the defaults or
+``--set``), before kept as it is, and prints per scenario on how many of the runs the jerk
+bound and both conditions hold, the jerk p99's range and the range of the worst RMS change.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from wmds_service.control.params import load_control_params
 from wmds_service.runner import prepare_job, run_job
 from wmds_service.scenarios import list_scenarios
 
@@ -39,6 +45,41 @@ PERCEPTION_CHANNELS = ("fx", "fy", "roll_rate", "pitch_rate", "yaw_rate")
 # the crawl measures of issue #11 off: the control chain as before the jolt work
 BEFORE_PARAMS: dict[str, Any] = {"pi.ki_full_speed_m_s": 0.0, "mc.spin_damping_n_s_m": 0.0,
                                  "mc.steer_jerk_limit_m_s3": 0.0, "pi.realign_angle_rad": 0.0}
+
+
+# --perturb: the washout's time constants and the tilt tracker's rate bound, each moved by
+# PERTURB_STEP: parameters whose exact values no source fixes (control_default.toml:
+# "assumption" / perception threshold), so a figure that flips under them is not a finding
+PERTURB_KEYS = ("washout.tau_v_s", "washout.tau_d_s", "tilt.max_rate_rad_s")
+PERTURB_STEP = 0.01
+
+
+def perturbed_params(params: dict[str, Any], keys: tuple[str, ...] = PERTURB_KEYS,
+                     step: float = PERTURB_STEP) -> list[dict[str, Any]]:
+    """``params`` itself, then for each of ``keys`` a copy with that key at (1 - step) and
+    (1 + step) times its value (the value in ``params``, else the default)."""
+    control = load_control_params(overrides={k: v for k, v in params.items()
+                                             if "." in k and not k.startswith("workspace.")})
+    out = [dict(params)]
+    for key in keys:
+        sec, name = key.split(".")
+        value = float(getattr(getattr(control, sec), name))
+        for f in (1.0 - step, 1.0 + step):
+            out.append({**params, key: value * f})
+    return out
+
+
+def robustness(name: str, setup: str, params: dict[str, Any],
+               before: dict[str, Any]) -> dict[str, Any]:
+    """The resolve check of one scenario over :func:`perturbed_params` (``before`` its row
+    at :data:`BEFORE_PARAMS`): counts, the jerk p99's range and the worst RMS changes."""
+    rows = [resolve_row(before, measure(name, setup, p)) for p in perturbed_params(params)]
+    worst = [max(r["rms_change"].values()) for r in rows]
+    p99 = [r["after"]["sim_jerk_p99"] for r in rows]
+    return {"scenario": name, "runs": len(rows), "jerk_ok": sum(r["jerk_ok"] for r in rows),
+            "ok": sum(r["ok"] for r in rows), "p99_min": min(p99), "p99_max": max(p99),
+            "target": rows[0]["after"]["target"], "worst_rms_min": min(worst),
+            "worst_rms_max": max(worst)}
 
 
 def planar_jerk(ax: np.ndarray, ay: np.ndarray, dt_s: float) -> np.ndarray:
@@ -117,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", default="", help="write the rows to this file")
     ap.add_argument("--resolve", action="store_true",
                     help="before (crawl measures off) and after, the issue's resolve table")
+    ap.add_argument("--perturb", action="store_true",
+                    help="the resolve check with PERTURB_KEYS moved by -1 %% and +1 %% each")
     a = ap.parse_args(argv)
     params: dict[str, Any] = {}
     for kv in a.set:
@@ -125,6 +168,20 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--set expects KEY=VALUE, got {kv!r}")
         params[key] = _value(val)
     names = a.scenarios.split(",") if a.scenarios else traffic_scenarios()
+    if a.perturb:
+        rob = [robustness(n, a.setup, params, measure(n, a.setup, BEFORE_PARAMS)) for n in names]
+        for r in rob:
+            print(f"{r['scenario']:19s} jerk bound {r['jerk_ok']}/{r['runs']}  both {r['ok']}/"
+                  f"{r['runs']}  p99 {r['p99_min']:5.2f}-{r['p99_max']:5.2f} (target "
+                  f"{r['target']:.2f})  worst RMS change {100 * r['worst_rms_min']:+.0f} .. "
+                  f"{100 * r['worst_rms_max']:+.0f} %", flush=True)
+        total = sum(r["ok"] for r in rob)
+        print(f"both conditions on {total} of {sum(r['runs'] for r in rob)} scenario runs")
+        if a.json:
+            with open(a.json, "w") as fh:
+                json.dump({"setup": a.setup, "params": params, "perturb_keys": PERTURB_KEYS,
+                           "perturb_step": PERTURB_STEP, "rows": rob}, fh, indent=1)
+        return 0 if all(r["ok"] == r["runs"] for r in rob) else 1
     if a.resolve:
         res = [resolve_row(measure(n, a.setup, BEFORE_PARAMS), measure(n, a.setup, params))
                for n in names]
