@@ -104,14 +104,16 @@ def test_foxglove_live_channels_match_run_mcap(fox_server) -> None:  # type: ign
     http = httpx.Client(base_url=fox_server.url, timeout=10)
     # the subscription is sent when the job's channels are advertised, at its start; a run of
     # a few seconds can stream all its steps before it lands (seen on a loaded machine: 0 of
-    # 100), so a longer run is tried when one arrived without messages
-    for duration_s in (2.0, 20.0, 60.0):
-        job = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": duration_s}
+    # 100; a 60 s run streams its 3000 frames in ~0.1 s), so a longer run is tried when one
+    # arrived without messages, last a minute at a 0.25 ms step (several seconds of wall time)
+    for duration_s, dt_s in ((2.0, 0.001), (20.0, 0.001), (60.0, 0.001), (60.0, 0.00025)):
+        job = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": duration_s,
+               "params": {"solver.dt_s": dt_s}}
         seen = asyncio.run(follow_job(f"ws://127.0.0.1:{fox_server.fox_port}", http, job))
         if seen["channels"] and all(len(seen["messages"].get(c, [])) >= 10
                                     for c in seen["channels"]):
             break
-    n_steps = int(round(duration_s / 0.001)) // 20
+    n_steps = int(round(duration_s / dt_s)) // 20
     job_id = seen["job_id"]
     body = http.get(f"/v1/jobs/{job_id}").json()
     assert body["status"] == "succeeded"
@@ -133,7 +135,7 @@ def test_foxglove_live_channels_match_run_mcap(fox_server) -> None:  # type: ign
         # advertisement, so the first ones may be missed: what arrives is a gapless run
         assert 10 <= len(got) <= n_steps, (topic, len(got))
         times = [m["t"] for _, m in got]
-        assert np.allclose(np.diff(times), 0.02), (topic, times[:5])
+        assert np.allclose(np.diff(times), 20 * dt_s), (topic, times[:5])
         for _, message in got:
             check_against_schema(message, advertised)
             # the value recorded in run.mcap at the same step (9 significant digits there)
