@@ -11,6 +11,7 @@ on two cores the plots then cost the run little wall time (``wmds run``).
 from __future__ import annotations
 
 import multiprocessing
+import pickle
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -211,9 +212,11 @@ def _plot_server(conn: Any) -> None:
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
     plt.close(fig)
     try:
-        data, out_dir = conn.recv()
+        head, n_buffers = conn.recv()
+        buffers = [conn.recv_bytes() for _ in range(n_buffers)]
     except EOFError:
         return
+    data, out_dir = pickle.loads(head, buffers=buffers)
     try:
         paths = draw_plots(data, Path(out_dir))
     except Exception:  # noqa: BLE001  (reported to the parent, which raises it)
@@ -241,9 +244,16 @@ class PlotProcess:
         child.close()
 
     def submit(self, data: PlotData, out_dir: Path) -> None:
-        """Send the data to draw into ``out_dir`` (a child that is gone: :class:`PlotError`)."""
+        """Send the data to draw into ``out_dir`` (a child that is gone: :class:`PlotError`).
+
+        Pickle protocol 5 with the arrays out of band: each array goes down the pipe from its
+        own memory, no pickled copy of the data is made (the run's peak RSS)."""
+        buffers: list[pickle.PickleBuffer] = []
+        head = pickle.dumps((data, str(out_dir)), protocol=5, buffer_callback=buffers.append)
         try:
-            self._conn.send((data, str(out_dir)))
+            self._conn.send((head, len(buffers)))
+            for buf in buffers:
+                self._conn.send_bytes(buf.raw())
         except OSError:  # a broken pipe: the child died before the data came
             self._proc.join()
             raise PlotError(f"the plot process ended before drawing (exit code "

@@ -21,6 +21,7 @@ sample_every=20, seed=0) -> dict``
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -357,6 +358,23 @@ def _frame_emitter(on_sample: FrameCallback, every: int,
     return emit
 
 
+def release_freed_memory() -> None:
+    """Give the heap memory freed so far back to the system (glibc ``malloc_trim``; a no-op
+    elsewhere): the metrics' and the plot data's temporaries would otherwise stay in the
+    process's resident set while the MCAP is written (the 60 s run's peak RSS)."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not sys.platform.startswith("linux") or name is None:
+        return
+    try:
+        trim = ctypes.CDLL(name).malloc_trim
+    except (OSError, AttributeError):  # not glibc (musl has no malloc_trim)
+        return
+    trim(0)
+
+
 def write_artifacts(
     result: SimulationResult, metrics: dict[str, Any], out_dir: Path, *, mcap: bool = True,
     plots: bool = True, plotter: PlotProcess | None = None,
@@ -374,7 +392,9 @@ def write_artifacts(
         plotter = None
     if plotter is not None:
         try:
+            release_freed_memory()  # what the metrics freed, before the plot data is built
             plotter.submit(plot_data(result), out_dir)
+            release_freed_memory()
             if mcap:
                 write_mcap(result, out_dir)
             plotter.result()  # a plotting error is raised here
