@@ -8,36 +8,20 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
 from plant.layout import X, Y
 from wmds_service.control.layout import D
+from wmds_service.files import atomic_write
 from wmds_service.mcap_bulk import Topic, write_json_mcap
 from wmds_service.simulation import SimulationResult
 
 MCAP_CHUNK_ROWS = 500  # samples per MCAP chunk (~0.8 MB of JSON before zstd)
 REFERENCE_ROWS = 2000  # samples converted to Python rows at a time (reference writer)
-
-
-@contextmanager
-def atomic_write(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """Write ``path`` via a temporary sibling and an atomic rename; a write that fails
-    leaves the previous file and no temporary one."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, mode) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def json_safe(value: Any) -> Any:

@@ -188,7 +188,7 @@ def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
 
 
 def _save(plt: Any, fig: Any, path: Path) -> Path:
-    from wmds_service.outputs import atomic_write
+    from wmds_service.files import atomic_write
 
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=DPI)

@@ -48,7 +48,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -58,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from wmds_service.errors import InputError
+from wmds_service.files import atomic_write
 from wmds_service.processes.launcher import ChildFailed, run_target
 from wmds_service.scenarios.base import SIMULATION_TIMEOUT_S
 from wmds_service.scenarios.sumocfg_source import (
@@ -174,14 +174,8 @@ def _store(run: MiningRun, path: Path) -> None:
     for row in data["rows"]:  # JSON has no NaN: a vehicle still driving at the end
         if math.isnan(row["arrival_s"]):
             row["arrival_s"] = None
-    fd, tmp = tempfile.mkstemp(prefix=".mining-", suffix=".json", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_write(path) as f:
+        json.dump(data, f)
 
 
 def _fetch(path: Path) -> MiningRun | None:

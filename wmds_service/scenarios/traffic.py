@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from importlib.metadata import version
@@ -36,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wmds_service.files import atomic_write
 from wmds_service.reference import SIGNAL_UNITS, ReferenceMotion
 from wmds_service.scenarios import highway_source, sumo_source
 from wmds_service.scenarios.base import ScenarioError, ScenarioInfo, TrafficSimulator
@@ -78,15 +78,9 @@ def _cache_key(simulator: TrafficSimulator, name: str, dt_s: float, seed: int) -
 def _save(ref: ReferenceMotion, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {k: getattr(ref, k) for k in SIGNAL_UNITS}
-    fd, tmp = tempfile.mkstemp(prefix=".ref-", suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
-        np.savez(tmp, **arrays, _name=np.array(ref.name), _source=np.array(ref.source),
+    with atomic_write(path, "wb") as f:
+        np.savez(f, **arrays, _name=np.array(ref.name), _source=np.array(ref.source),
                  _description=np.array(ref.description), _dt_s=np.float64(ref.dt_s))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def _load(path: Path) -> ReferenceMotion | None:
