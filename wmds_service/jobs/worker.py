@@ -30,12 +30,16 @@ import threading
 import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import msgpack  # type: ignore[import-untyped]
 
 from wmds_service.errors import InputError
 from wmds_service.jobs.models import ArtifactInfo, JobSpec
+
+if TYPE_CHECKING:
+    from wmds_service.runner import ChannelCallback
+    from wmds_service.uploads import UploadStore
 
 WORKER_MODULE = "wmds_service.jobs.worker"
 STREAM_FILE = "stream.msgpack"
@@ -178,11 +182,25 @@ class _Channel:
             self._out.flush()
 
 
-def run_job(
-    job_dir: Path,
-    send: Callable[[Mapping[str, object]], None],
-    run: Callable[..., Mapping[str, Any]],
-) -> int:
+def run_spec(spec: JobSpec, uploads: UploadStore, work_dir: Path, *,
+             on_channels: ChannelCallback | None = None, **options: Any) -> Mapping[str, Any]:
+    """Run one job's spec into ``work_dir`` and return its metrics: an upload job
+    (``spec.upload``) from ``uploads``, else the library scenario (``on_channels`` only
+    there). ``options``: ``on_sample``, ``sample_every``, ``seed`` of
+    :func:`wmds_service.runner.run_to_directory`. Tire paths are allowed: the service checked
+    the spec at submit (a ``tire.file`` is a shipped name or a file of the upload store)."""
+    from wmds_service.runner import run_to_directory, run_upload_to_directory
+
+    common: dict[str, Any] = {"duration_s": spec.duration_s,
+                              "params": dict(spec.params) or None, "allow_tire_paths": True,
+                              "plots": spec.plots, **options}
+    if spec.upload is not None:
+        return run_upload_to_directory(spec.upload, uploads, spec.setup, work_dir, **common)
+    return run_to_directory(spec.scenario, spec.setup, work_dir, on_channels=on_channels,
+                            **common)
+
+
+def run_job(job_dir: Path, send: Callable[[Mapping[str, object]], None]) -> int:
     """Run the job described by ``job_dir/job.json`` and report through ``send``.
 
     Parameters
@@ -191,8 +209,6 @@ def run_job(
         The job's folder.
     send : callable
         Takes one message dict.
-    run : callable
-        :func:`wmds_service.runner.run_to_directory`.
 
     Returns
     -------
@@ -215,26 +231,14 @@ def run_job(
             send({"type": "channels", "t": float(t),
                   "channels": {topic: plain_frame(fields) for topic, fields in channels.items()}})
 
-        extra: dict[str, Any] = {"on_channels": on_channels} if config.get("live_channels") else {}
         try:
-            options: dict[str, Any] = {
-                "duration_s": spec.duration_s,
-                "params": dict(spec.params) or None,
-                "on_sample": on_sample,
-                "sample_every": int(config.get("sample_every", 20)),
-                "seed": int(config.get("seed", 0)),
-                "allow_tire_paths": True,  # the service checked the spec (see submit)
-                "plots": spec.plots,
-            }
-            if spec.upload is not None:
-                from wmds_service.runner import run_upload_to_directory
-                from wmds_service.uploads import UploadStore
+            from wmds_service.uploads import UploadStore
 
-                metrics: Mapping[str, Any] = run_upload_to_directory(
-                    spec.upload, UploadStore(Path(config["uploads_dir"])), spec.setup,
-                    work_dir, **options)
-            else:
-                metrics = run(spec.scenario, spec.setup, work_dir, **options, **extra)
+            metrics = run_spec(
+                spec, UploadStore(Path(config["uploads_dir"])), work_dir, on_sample=on_sample,
+                on_channels=on_channels if config.get("live_channels") else None,
+                sample_every=int(config.get("sample_every", 20)),
+                seed=int(config.get("seed", 0)))
             summary = summarize(metrics)
         except Exception as error:  # every failure is the job's, reported to the server
             traceback.print_exc()
@@ -271,12 +275,12 @@ def main(argv: list[str] | None = None) -> int:
     threading.Thread(target=_watch_parent, args=(sys.stdin.buffer,), daemon=True).start()
 
     try:
-        from wmds_service.runner import run_to_directory
+        import wmds_service.runner  # noqa: F401  (a broken stack fails here, with its message)
     except Exception as error:
         traceback.print_exc()
         channel.send({"type": "error", "message": f"cannot load the simulation: {error}"})
         return 1
-    return run_job(job_dir, channel.send, run_to_directory)
+    return run_job(job_dir, channel.send)
 
 
 def warm_main(job_id: str, job_dir: str, frames: Any, lifeline: Any) -> None:
@@ -315,9 +319,7 @@ def warm_main(job_id: str, job_dir: str, frames: Any, lifeline: Any) -> None:
         channel = _Channel(os.dup(frames.fileno()))
         frames.close()
         threading.Thread(target=_watch_lifeline, args=(lifeline,), daemon=True).start()
-        from wmds_service.runner import run_to_directory
-
-        code = run_job(Path(job_dir), channel.send, run_to_directory)
+        code = run_job(Path(job_dir), channel.send)
     except BaseException:  # noqa: BLE001 - reported through the log and the exit status
         traceback.print_exc()
     finally:

@@ -266,19 +266,12 @@ def _run(ws: Any, spec: Mapping[str, Any], sample_every: int, files: UploadFiles
 
 def _run_spec(job: JobSpec, files: UploadFiles, root: Path, work: Path,
               on_sample: Any, sample_every: int) -> Mapping[str, Any]:
-    """Run ``job`` into ``work``: a library scenario, or an upload job from the uploads in
-    ``files`` stored under ``root``."""
-    from wmds_service.runner import run_to_directory, run_upload_to_directory
+    """Run ``job`` into ``work`` as the local worker does, from the uploads in ``files``
+    stored again under ``root`` (an uploaded tire's ``tire.file`` pointed there)."""
+    import dataclasses
 
-    options: dict[str, Any] = {"duration_s": job.duration_s, "on_sample": on_sample,
-                               "sample_every": sample_every, "plots": job.plots}
-    if not files:
-        return run_to_directory(job.scenario, job.setup, work, params=dict(job.params) or None,
-                                **options)
+    from wmds_service.jobs.worker import run_spec
+
     store = store_uploads(files, root / "uploads")
-    params = local_params(job, files, store) or None
-    if job.upload is not None and "kind" in job.upload:
-        return run_upload_to_directory(job.upload, store, job.setup, work, params=params,
-                                       allow_tire_paths=True, **options)
-    return run_to_directory(job.scenario, job.setup, work, params=params,
-                            allow_tire_paths=True, **options)
+    local = dataclasses.replace(job, params=local_params(job, files, store))
+    return run_spec(local, store, work, on_sample=on_sample, sample_every=sample_every)
