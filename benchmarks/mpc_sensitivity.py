@@ -19,21 +19,14 @@ import argparse
 import json
 from typing import Any
 
+from wmds_service.cli.command import parse_set
+from wmds_service.errors import InputError
 from wmds_service.runner import prepare_job, run_job
 from wmds_service.studies.compare_cueing import (
     SCORE_REDUCTION_TARGET,
     _row,
     default_scenarios,
 )
-
-
-def _value(text: str) -> Any:
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
 
 
 def _run(name: str, params: dict[str, Any], limit_m: float) -> dict[str, Any]:
@@ -50,12 +43,10 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", default="")
     args = ap.parse_args()
-    extra: dict[str, Any] = {}
-    for item in args.set:
-        key, sep, val = item.partition("=")
-        if not sep:
-            raise SystemExit(f"--set {item!r}: expected KEY=VALUE")
-        extra[key] = _value(val)
+    try:
+        extra = parse_set(args.set)
+    except InputError as exc:
+        ap.error(str(exc))
     names = args.scenarios.split(",") if args.scenarios else default_scenarios()
     factors = (1.0, 1.0 + args.delta, 1.0 - args.delta)
     out: dict[str, Any] = {"delta": args.delta, "set": extra, "scenarios": {}}

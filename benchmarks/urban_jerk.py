@@ -34,7 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from wmds_service.cli.command import parse_set
 from wmds_service.control.params import load_control_params
+from wmds_service.errors import InputError
 from wmds_service.runner import prepare_job, run_job
 from wmds_service.scenarios import list_scenarios
 
@@ -143,13 +145,6 @@ def print_resolve(rows: list[dict[str, Any]]) -> None:
               f"{fb:7.1f}/{fa:7.1f} {'yes' if r['ok'] else 'NO'}", flush=True)
 
 
-def _value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--setup", default="dynCLC")
@@ -161,12 +156,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--perturb", action="store_true",
                     help="the resolve check with PERTURB_KEYS moved by -1 %% and +1 %% each")
     a = ap.parse_args(argv)
-    params: dict[str, Any] = {}
-    for kv in a.set:
-        key, sep, val = kv.partition("=")
-        if not sep:
-            ap.error(f"--set expects KEY=VALUE, got {kv!r}")
-        params[key] = _value(val)
+    try:
+        params = parse_set(a.set)
+    except InputError as exc:
+        ap.error(str(exc))
     names = a.scenarios.split(",") if a.scenarios else traffic_scenarios()
     if a.perturb:
         rob = [robustness(n, a.setup, params, measure(n, a.setup, BEFORE_PARAMS)) for n in names]
