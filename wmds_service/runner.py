@@ -362,17 +362,13 @@ def release_freed_memory() -> None:
     """Give the heap memory freed so far back to the system (glibc ``malloc_trim``; a no-op
     elsewhere): the metrics' and the plot data's temporaries would otherwise stay in the
     process's resident set while the MCAP is written (the 60 s run's peak RSS)."""
-    import ctypes
-    import ctypes.util
+    if sys.platform.startswith("linux"):
+        import ctypes
 
-    name = ctypes.util.find_library("c")
-    if not sys.platform.startswith("linux") or name is None:
-        return
-    try:
-        trim = ctypes.CDLL(name).malloc_trim
-    except (OSError, AttributeError):  # not glibc (musl has no malloc_trim)
-        return
-    trim(0)
+        try:  # the process's own symbols, as the job worker finds prctl (no library search)
+            ctypes.CDLL(None).malloc_trim(0)
+        except (OSError, AttributeError):  # not glibc (musl has no malloc_trim)
+            pass
 
 
 def write_artifacts(
