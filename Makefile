@@ -16,6 +16,7 @@ venv: $(STAMP)
 # the product's shape: every SUMO and highway-env scenario x dynCLC and kinOLC, locally on all
 # cores, judged against the shipped baseline (per-scenario table, pass/fail, report path)
 run: $(STAMP)
+	$(VENV)/bin/wmds build-kernels || echo "kernels: no ahead-of-time module, runs use the JIT"
 	$(VENV)/bin/wmds regress --suite urban --report out/regress/urban --junit out/regress/urban/junit.xml
 
 # The browser tests drive Debian's chromium (a test tool's own browser download does not work

@@ -18,6 +18,10 @@ else ``$XDG_CACHE_HOME/wmds/numba`` (``~/.cache/wmds/numba``).
 
 Kernels run without numba's reference counting (see :func:`kernel`); the few that allocate
 are marked :func:`allocating_kernel`.
+
+When an ahead-of-time module built for these very sources exists (``wmds build-kernels``,
+:mod:`plant._aot`), the decorators return kernels served by it instead of numba dispatchers,
+and the process does not import numba; ``WMDS_AOT=0`` turns that off.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from plant import _aot
+
 F = TypeVar("F", bound=Callable[..., object])
 
 JIT_ENABLED: bool = os.environ.get("WMDS_NO_JIT", "0") not in ("1", "true", "yes")
@@ -36,6 +42,7 @@ JIT_ENABLED: bool = os.environ.get("WMDS_NO_JIT", "0") not in ("1", "true", "yes
 _kernel_dirs: list[Path] = [Path(__file__).resolve().parent]  # plant/, then the layers above
 _hashes: dict[tuple[Path, ...], str] = {}
 _numba_prepared = False
+_dispatchers: list[tuple[Any, _aot.KernelOptions]] = []
 
 
 def register_kernel_sources(directory: Path | str) -> None:
@@ -71,12 +78,17 @@ def kernel_source_hash(source_file: str | None = None) -> str:
     return _hashes[key]
 
 
+def cache_base_dir() -> Path:
+    """``$NUMBA_CACHE_DIR``, else ``$XDG_CACHE_HOME/wmds/numba`` (``~/.cache/wmds/numba``):
+    the JIT cache's directories and the AOT module (:mod:`plant._aot`) live under it."""
+    env = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(env) if env else Path(
+        os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wmds" / "numba"
+
+
 def kernel_cache_dir(source_file: str | None = None) -> Path:
     """Where a kernel defined in ``source_file`` is cached (see the module docstring)."""
-    env = os.environ.get("NUMBA_CACHE_DIR")
-    base = Path(env) if env else Path(
-        os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "wmds" / "numba"
-    return base / kernel_source_hash(source_file)
+    return cache_base_dir() / kernel_source_hash(source_file)
 
 
 def _skip_blas_probe() -> None:
@@ -98,10 +110,26 @@ def _skip_blas_probe() -> None:
         del sys.modules[blocked]
 
 
+def compiled_kernels() -> list[tuple[Any, _aot.KernelOptions]]:
+    """Every numba dispatcher made in this process, with its options (the AOT build
+    exports their signatures)."""
+    return list(_dispatchers)
+
+
 def _compile(func: F, *, refcounted: bool, inline: bool = False) -> F:
-    global _numba_prepared
     if not JIT_ENABLED:
         return func
+    options = _aot.KernelOptions(refcounted=refcounted, inline=inline)
+    if _aot.ENABLED:
+        wrapped = _aot.wrap(func, options, _jit_compile, cache_base_dir())
+        if wrapped is not None:
+            return wrapped  # type: ignore[return-value]
+    return _jit_compile(func, options)  # type: ignore[return-value]
+
+
+def _jit_compile(func: Callable[..., Any], options: _aot.KernelOptions) -> Callable[..., Any]:
+    global _numba_prepared
+    refcounted, inline = options.refcounted, options.inline
     import numba
     import numba.core.config
 
@@ -116,10 +144,12 @@ def _compile(func: F, *, refcounted: bool, inline: bool = False) -> F:
     try:
         # nogil: a kernel touches no Python object, so other threads (a sweep's feeder, the
         # service) run while it computes
-        return njit(cache=True, error_model="numpy", nogil=True,  # type: ignore[no-any-return]
-                    _nrt=refcounted, inline="always" if inline else "never")(func)
+        dispatcher = njit(cache=True, error_model="numpy", nogil=True,
+                          _nrt=refcounted, inline="always" if inline else "never")(func)
     finally:
         config.CACHE_DIR = saved
+    _dispatchers.append((dispatcher, options))
+    return dispatcher  # type: ignore[no-any-return]
 
 
 def kernel(func: F) -> F:

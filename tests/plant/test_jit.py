@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plant import _jit
+from plant import _aot, _jit
 from plant.model import plant_step, run_plant
 from wmds_service.control.closed_loop import controller_step, run_chunk
 
@@ -13,10 +13,18 @@ pytestmark = pytest.mark.skipif(not _jit.JIT_ENABLED,
                                 reason="WMDS_NO_JIT=1: numba compilation is off")
 
 
+def _refcounted(k: object) -> object:
+    """The reference-counting option a kernel was made with (a numba dispatcher's, or the
+    one the ahead-of-time module compiled it with, plant._aot)."""
+    if isinstance(k, _aot.AotKernel):
+        return k.options.refcounted
+    return k.targetoptions.get("_nrt")  # type: ignore[attr-defined]
+
+
 def test_hot_kernels_are_compiled_without_reference_counting() -> None:
     for k in (plant_step, controller_step, run_chunk):
-        assert k.targetoptions.get("_nrt") is False, k.__name__  # type: ignore[attr-defined]
-    assert run_plant.targetoptions.get("_nrt") is True  # type: ignore[attr-defined]
+        assert _refcounted(k) is False, k.__name__
+    assert _refcounted(run_plant) is True
 
 
 def _zeros_like_plus_one(x: np.ndarray) -> np.ndarray:

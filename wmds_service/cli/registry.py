@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from wmds_service.cli import (
     bench,
+    build_kernels,
     compare_cueing,
     params,
     regress,
@@ -40,6 +41,7 @@ COMMANDS: tuple[Command, ...] = (
     compare_cueing.COMMAND,
     sumo_maneuvers.COMMAND,
     tune.COMMAND,
+    build_kernels.COMMAND,
 )
 
 
