@@ -35,12 +35,12 @@ browser:
 
 test: $(STAMP) browser
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/mypy plant wmds_service api
+	$(VENV)/bin/mypy plant wmds_service api benchmarks
 	$(PY) -m pytest -q
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/mypy plant wmds_service api
+	$(VENV)/bin/mypy plant wmds_service api benchmarks
 
 # Builds the Docker image (on a debootstrap base unless WMDS_BASE_IMAGE names one) and runs the
 # compose regression suite against a real engine, twice (docker/compose_test.sh; needs root or

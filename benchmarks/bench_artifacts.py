@@ -14,7 +14,11 @@ recorded with each figure):
   plots, metrics) under ``/usr/bin/time -v``: wall s, user+sys CPU s, peak RSS (MB) of
   that process, after one untimed run to warm the numba cache.
 
-Results go to ``benchmarks/results/bench_artifacts.json`` with the ratios base / this.
+Variants: ``this`` (its kernels from the ahead-of-time module when built and current,
+``wmds build-kernels``), ``this-jit`` (the same tree with ``WMDS_AOT=0``) and ``base``. Each
+repeat also times a pure-Python loop of 10^7 additions (``vm_loop_s``: the VM's speed then).
+Results go to ``benchmarks/results/bench_artifacts.json`` with the ratios base / this and
+this-jit / this.
 """
 
 from __future__ import annotations
@@ -51,27 +55,29 @@ print(json.dumps({"wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
 """
 
 
-def _env(tree: Path) -> dict[str, str]:
-    env = dict(os.environ)
+def _env(tree: Path, extra: dict[str, str] | None = None) -> dict[str, str]:
+    env = dict(os.environ) | (extra or {})
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(tree), env.get("PYTHONPATH")]))
     return env
 
 
-def mcap_figures(tree: Path, duration_s: float) -> dict[str, Any]:
+def mcap_figures(tree: Path, duration_s: float,
+                 extra: dict[str, str] | None = None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="wmds-bench-mcap-") as tmp:
         out = subprocess.run([sys.executable, "-c", _MCAP_CHILD, tmp, str(duration_s)],
-                             env=_env(tree), cwd=tree, capture_output=True, text=True,
-                             check=True)
+                             env=_env(tree, extra), cwd=tree, capture_output=True,
+                             text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1]) | {"load": os.getloadavg()[0]}
 
 
-def run_figures(tree: Path, duration_s: float) -> dict[str, Any]:
+def run_figures(tree: Path, duration_s: float,
+                extra: dict[str, str] | None = None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="wmds-bench-run-") as tmp:
         cmd = ["/usr/bin/time", "-v", sys.executable, "-m", "api.cli", "run", "--scenario",
                "horizontal8", "--setup", "dynCLC", "--duration", str(duration_s),
                "--out", tmp]
-        proc = subprocess.run(cmd, env=_env(tree), cwd=tree, capture_output=True, text=True,
-                              check=True)
+        proc = subprocess.run(cmd, env=_env(tree, extra), cwd=tree, capture_output=True,
+                              text=True, check=True)
     text = proc.stderr
 
     def field(name: str) -> str:
@@ -89,6 +95,16 @@ def run_figures(tree: Path, duration_s: float) -> dict[str, Any]:
             "load": os.getloadavg()[0]}
 
 
+def vm_speed_s() -> float:
+    """How fast the shared VM is right now: a pure-Python loop of 10^7 additions, s (about
+    1.0 s on this machine at its usual speed)."""
+    code = "import time\nt = time.perf_counter()\ns = 0\nfor i in range(10**7):\n    s += i\n" \
+        "print(time.perf_counter() - t)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    return round(float(out.stdout), 3)
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--base", type=Path, default=Path("/work/main"))
@@ -97,15 +113,20 @@ def main() -> int:
     p.add_argument("--out", type=Path,
                    default=ROOT / "benchmarks" / "results" / "bench_artifacts.json")
     args = p.parse_args()
-    trees = {"this": ROOT, "base": args.base.resolve()}
-    for tree in trees.values():  # warm the numba caches of both trees
-        run_figures(tree, args.duration)
+    # "this" runs its kernels from the ahead-of-time module when it is built and current
+    # (wmds build-kernels), "this-jit" the same tree with WMDS_AOT=0
+    trees = {"this": ROOT, "this-jit": ROOT, "base": args.base.resolve()}
+    extras = {"this": {}, "this-jit": {"WMDS_AOT": "0"}, "base": {}}
+    for name, tree in trees.items():  # warm the numba caches of the trees
+        run_figures(tree, args.duration, extras[name])
     rows: dict[str, dict[str, list[dict[str, Any]]]] = {k: {"mcap": [], "run": []}
                                                         for k in trees}
+    vm = []
     for _ in range(args.repeats):
+        vm.append(vm_speed_s())
         for name, tree in trees.items():
-            rows[name]["mcap"].append(mcap_figures(tree, args.duration))
-            rows[name]["run"].append(run_figures(tree, args.duration))
+            rows[name]["mcap"].append(mcap_figures(tree, args.duration, extras[name]))
+            rows[name]["run"].append(run_figures(tree, args.duration, extras[name]))
             print(name, rows[name]["mcap"][-1], rows[name]["run"][-1], flush=True)
 
     def best(name: str, kind: str, key: str) -> float:
@@ -119,13 +140,17 @@ def main() -> int:
                       "run_peak_rss_mb": best(name, "run", "peak_rss_mb")} for name in trees}
     ratios = {key: round(summary["base"][key] / summary["this"][key], 2)
               for key in summary["this"]}
+    ratios_jit = {key: round(summary["this-jit"][key] / summary["this"][key], 2)
+                  for key in summary["this"]}
     out = {"command": " ".join([Path(sys.executable).name, *sys.argv]),
            "trees": {k: str(v) for k, v in trees.items()}, "duration_s": args.duration,
            "machine": platform.platform(), "cpus": os.cpu_count(), "best": summary,
-           "ratio_base_over_this": ratios, "runs": rows}
+           "ratio_base_over_this": ratios, "ratio_jit_over_this": ratios_jit,
+           "vm_loop_s": vm, "runs": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + "\n")
-    print(json.dumps({"best": summary, "ratio_base_over_this": ratios}, indent=2))
+    print(json.dumps({"best": summary, "ratio_base_over_this": ratios,
+                      "ratio_jit_over_this": ratios_jit, "vm_loop_s": vm}, indent=2))
     return 0
 
 

@@ -111,12 +111,12 @@ def branch_figures(a: np.ndarray, control: Any, dt: float, window: tuple[float, 
         line = f"t={k * dt:7.3f}"
         for i in range(3):
             vx, vy, fx, fy, _, dem, target, _ = a[3 * k + i]
-            speed = float(np.hypot(vx, vy))
-            w = float(_smoothstep(np.array(speed / v_stand)))
-            wf = (1.0 - w) * float(_smoothstep(np.array(np.hypot(fx, fy) / f_hold - 1.0)))
-            line += (f" | {i}: v {speed:.3f} th {np.arctan2(vy, vx):+.2f} rho "
-                     f"{np.arctan2(fy, fx):+.2f} F {np.hypot(fx, fy):4.0f} w {w:.2f} wf {wf:.2f}"
-                     f" tgt {target:+.3f} dem {dem:+.3f}")
+            v_i = float(np.hypot(vx, vy))  # not `speed`: that name holds the run's array
+            w_i = float(_smoothstep(np.array(v_i / v_stand)))
+            wf_i = (1.0 - w_i) * float(_smoothstep(np.array(np.hypot(fx, fy) / f_hold - 1.0)))
+            line += (f" | {i}: v {v_i:.3f} th {np.arctan2(vy, vx):+.2f} rho "
+                     f"{np.arctan2(fy, fx):+.2f} F {np.hypot(fx, fy):4.0f} w {w_i:.2f} "
+                     f"wf {wf_i:.2f} tgt {target:+.3f} dem {dem:+.3f}")
         print(line)
 
 
