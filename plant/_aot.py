@@ -342,6 +342,7 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
     directory. Each kernel is compiled with the options of its JIT dispatcher (error model
     numpy, the GIL released, reference counting only for allocating kernels)."""
     import numba.pycc.compiler as pycc_compiler
+    from numba.core.codegen import AOTCPUCodegen
     from numba.pycc import CC
 
     root = source_root()
@@ -375,6 +376,11 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
         cc.export(symbol, e.signature)(e.func)
         table.setdefault(e.name, []).append((list(e.codes), symbol))
     setattr(pycc_compiler, "compile_extra", compile_with_kernel_options)  # noqa: B010
+    # the host's ISA features as the JIT takes them (pycc would take only those the CPU
+    # model implies, which a VM may not offer): the same machine code as the JIT's
+    features = AOTCPUCodegen._customize_tm_features
+    setattr(AOTCPUCodegen, "_customize_tm_features",  # noqa: B010
+            lambda self: self._get_host_cpu_features())
     try:
         with tempfile.TemporaryDirectory() as tmp:
             cwd = os.getcwd()
@@ -385,6 +391,7 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
                 os.chdir(cwd)
     finally:
         setattr(pycc_compiler, "compile_extra", compile_extra)  # noqa: B010
+        setattr(AOTCPUCodegen, "_customize_tm_features", features)  # noqa: B010
     manifest = {
         "format": FORMAT, "module": module_name, "file": cc.output_file,
         "python": sys.version, "numba": _numba_version(), "cpu": cpu_fingerprint(),
