@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from plant._jit import kernel
+from plant._jit import inline_kernel, kernel
 from plant.layout import X, Y
 from plant.params import GRAVITY_M_S2, PlantParams
 from plant.plant_tire import load_plant_tire
@@ -260,6 +260,68 @@ def apply_plan(refs: FloatArray, k0: int, k1: int, jerk_x: float, jerk_y: float,
         refs[k, REF.MPC_TILT_Y_RATE] = w[1]
 
 
+@inline_kernel
+def _tilt_substep(th: float, w: float, sin_target: float, smax: float, rate_max: float,
+                  acc_max: float, dt: float) -> tuple[float, float]:
+    """One substep of the classical tilt tracker (:func:`.cueing.tilt_track`) toward
+    ``asin(sin_target)`` clipped to ``asin(smax)``."""
+    target = math.asin(min(smax, max(-smax, sin_target)))
+    err = target - th
+    v_des = math.copysign(min(rate_max, math.sqrt(2.0 * acc_max * abs(err)), abs(err) / dt),
+                          err)
+    dv = min(acc_max * dt, max(-acc_max * dt, v_des - w))
+    w_new = min(rate_max, max(-rate_max, w + dv))
+    return th + w_new * dt, w_new
+
+
+@kernel
+def classical_rollout(f: FloatArray, heading: FloatArray, hs: FloatArray, p0: FloatArray,
+                      v0: FloatArray, th0: FloatArray, w0: FloatArray, g: float,
+                      tilt_on: float, rate_max: float, acc_max: float, ang_max: float,
+                      kv: float, kd: float, sub_dt: float, a_out: FloatArray,
+                      th_out: FloatArray) -> None:
+    """What the classical MCA (:func:`.cueing.mca_step`: tilt toward ``asin(f / g)`` at its
+    rate and acceleration limits, the rest of ``f`` by the base, plus the washout
+    ``-(kv v + kd p)``) would command over the horizon for the predicted vehicle force ``f``
+    (N, 2; platform frame, per stage) at the headings ``heading`` (N,), from the base's
+    position ``p0``, velocity ``v0`` (earth frame) and the tilt ``th0``, rates ``w0``.
+    Integrated in substeps of at most ``sub_dt``; writes the earth-frame acceleration
+    ``a_out`` (N, 2) and the tilt ``th_out`` (N, 2) at each stage's end (the QP's nodes
+    1..N)."""
+    px = p0[0]
+    py = p0[1]
+    vx = v0[0]
+    vy = v0[1]
+    thx = th0[0]
+    thy = th0[1]
+    wx = w0[0]
+    wy = w0[1]
+    smax = math.sin(ang_max)
+    ax = 0.0
+    ay = 0.0
+    for k in range(hs.shape[0]):
+        m = max(1, int(math.ceil(hs[k] / sub_dt - 1e-9)))
+        dt = hs[k] / m
+        c = math.cos(heading[k])
+        s = math.sin(heading[k])
+        for _ in range(m):
+            if tilt_on != 0.0:
+                thx, wx = _tilt_substep(thx, wx, f[k, 0] / g, smax, rate_max, acc_max, dt)
+                thy, wy = _tilt_substep(thy, wy, f[k, 1] / g, smax, rate_max, acc_max, dt)
+            bx = f[k, 0] - g * math.sin(thx)
+            by = f[k, 1] - g * math.sin(thy)
+            ax = c * bx - s * by - (kv * vx + kd * px)
+            ay = s * bx + c * by - (kv * vy + kd * py)
+            px += vx * dt + 0.5 * ax * dt * dt
+            py += vy * dt + 0.5 * ay * dt * dt
+            vx += ax * dt
+            vy += ay * dt
+        a_out[k, 0] = ax
+        a_out[k, 1] = ay
+        th_out[k, 0] = thx
+        th_out[k, 1] = thy
+
+
 class OsqpBackend:
     """OSQP (ADMM) on the QP ``min 1/2 x'Px + q'x, l <= Ax <= u``, warm-started from the
     previous solution; the heading-dependent entries of A change in place (``psi_idx``)."""
@@ -281,8 +343,11 @@ class OsqpBackend:
                           adaptive_rho_interval=ADAPTIVE_RHO_INTERVAL)
 
     def solve(self, lo: FloatArray, hi: FloatArray, a_vals: FloatArray,
-              cold: bool) -> tuple[bool, FloatArray | None, int]:
-        self.solver.update(l=lo, u=hi, Ax=a_vals, Ax_idx=self.psi_idx)
+              cold: bool, q: FloatArray | None = None) -> tuple[bool, FloatArray | None, int]:
+        if q is not None:
+            self.solver.update(q=q, l=lo, u=hi, Ax=a_vals, Ax_idx=self.psi_idx)
+        else:
+            self.solver.update(l=lo, u=hi, Ax=a_vals, Ax_idx=self.psi_idx)
         if cold:  # no warm start yet: the first solve may take longer
             self.solver.update_settings(max_iter=10 * self.max_iter)
         res = self.solver.solve(raise_error=False)
@@ -354,7 +419,7 @@ class PiqpBackend:
         return xl, xu
 
     def solve(self, lo: FloatArray, hi: FloatArray, a_vals: FloatArray,
-              cold: bool) -> tuple[bool, FloatArray | None, int]:
+              cold: bool, q: FloatArray | None = None) -> tuple[bool, FloatArray | None, int]:
         self.a_data[self.psi_idx] = a_vals
         self.a_eq.data[:] = self.a_data[self.eq_src]
         # the variable bounds do not change between solves, G and its bounds only with
@@ -362,9 +427,9 @@ class PiqpBackend:
         if self.update_g:
             self.g.data[:] = self.a_data[self.g_src]
             self.solver.update(A=self.a_eq, b=lo[self.eq], G=self.g, h_l=lo[self.ineq],
-                               h_u=hi[self.ineq])
+                               h_u=hi[self.ineq], c=q)
         else:
-            self.solver.update(A=self.a_eq, b=lo[self.eq])
+            self.solver.update(A=self.a_eq, b=lo[self.eq], c=q)
         status = self.solver.solve()
         x = np.asarray(self.solver.result.x)
         return status == self._status_ok, x, int(self.solver.result.info.iter)
@@ -420,7 +485,12 @@ class CueingMpc:
         self.plan: FloatArray | None = None
         self.plan_k = 0
         self.hold_steps = int(round(m.fallback_hold_s / self.dt))
+        # without preview: a cost on the deviation from what the classical MCA would command
+        # for the predicted reference (mca.w_classical; :func:`classical_rollout`)
+        self.w_cls = float(m.w_classical) if not self.preview else 0.0
+        self.cls_w = np.zeros((self.n, 4))  # per node 1..N: a_x, a_y, theta_x, theta_y
         self._build(sp)
+        self.q0 = self.q.copy()
         self.along = jerk_along(m)
         if self.along:
             self.l[self.jerk_rows], self.u[self.jerk_rows] = self._jerk_bounds(
@@ -473,6 +543,15 @@ class CueingMpc:
                 wv = h * m.w_velocity_s2_m2 + (m.w_terminal_velocity_s2_m2 if k == n else 0.0)
                 pcost(self._xi(k, IP + ax), self._xi(k, IP + ax), 2.0 * wp)
                 pcost(self._xi(k, IV + ax), self._xi(k, IV + ax), 2.0 * wv)
+            if self.w_cls > 0.0:  # deviation from the classical MCA's command, in thresholds
+                thr_a = math.sqrt(self.thr[0] * self.thr[1])  # earth frame: both axes
+                for ax in range(2):
+                    wa = h * self.w_cls / thr_a ** 2
+                    wt = h * self.w_cls * g * g / self.thr[ax] ** 2
+                    pcost(self._xi(k, IA + ax), self._xi(k, IA + ax), 2.0 * wa)
+                    pcost(self._xi(k, ITH + ax), self._xi(k, ITH + ax), 2.0 * wt)
+                    self.cls_w[k - 1, ax] = wa
+                    self.cls_w[k - 1, 2 + ax] = wt
             si = self._si(k)
             pcost(si, si, 2.0 * m.w_slack_1_m2)
         for k in range(n):
@@ -688,9 +767,51 @@ class CueingMpc:
         t = (self.offsets[:-1] + 0.5 * self.steps) * self.dt
         decay = np.exp(-t / tau) if tau > 0 else np.ones(self.n)
         f = self.f_veh[min(k0, kmax - 1)][None, :] * decay[:, None]
+        mode = self.control.mca.prediction_stop
+        if mode:
+            f0 = self.f_veh[min(k0, kmax - 1)]
+            v = float(self.refs[min(k0, kmax - 1), REF.SPEED])
+            t_stop = self._stop_time(v, float(f0[0]))
+            if t_stop is not None:
+                t_start = self.offsets[:-1] * self.dt
+                frac = np.clip((t_stop - t_start) / self.hs, 0.0, 1.0)
+                f[:, 0] = f0[0] * frac
+                if mode == 2:
+                    f[:, 1] *= frac
         r = self.yaw_rate[min(k0, kmax - 1)]
         heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
         return f, heading
+
+    def _stop_time(self, v: float, fx: float) -> float | None:
+        """Without preview, a braking vehicle (its speed ``v`` and longitudinal specific
+        force ``fx`` of opposite signs) comes to rest: at ``|v| / |fx|`` if it keeps its
+        deceleration (then the force ends: ``integral fx dt = -v`` as for any stopping
+        profile). None when it does not brake (``|fx|`` below ``mca.stop_force_m_s2``)."""
+        if v * fx >= 0.0 or abs(fx) < self.control.mca.stop_force_m_s2:
+            return None
+        return abs(v) / abs(fx)
+
+    def _classical_q(self, f: FloatArray, heading: FloatArray, p0: FloatArray, v0: FloatArray,
+                     th0: FloatArray, w0: FloatArray) -> FloatArray:
+        """The QP's linear cost with the classical MCA's plan as the target of the
+        ``mca.w_classical`` terms: ``w (x - x_cl)^2 = w x^2 - 2 w x_cl x + const``."""
+        c = self.control
+        a_cl = np.empty((self.n, 2))
+        th_cl = np.empty((self.n, 2))
+        classical_rollout(np.ascontiguousarray(f), np.ascontiguousarray(heading),
+                          np.ascontiguousarray(self.hs, dtype=np.float64), p0, v0,
+                          np.ascontiguousarray(th0), np.ascontiguousarray(w0), GRAVITY_M_S2,
+                          float(c.tilt.enabled), c.tilt.max_rate_rad_s, c.tilt.max_acc_rad_s2,
+                          c.tilt.max_angle_rad, 1.0 / c.washout.tau_v_s,
+                          1.0 / c.washout.tau_d_s ** 2, c.mca.classical_substep_s, a_cl, th_cl)
+        q = self.q0.copy()
+        for k in range(1, self.n + 1):
+            for ax in range(2):
+                ia = self._xi(k, IA + ax)
+                it = self._xi(k, ITH + ax)
+                q[ia] -= 2.0 * self.cls_w[k - 1, ax] * a_cl[k - 1, ax] * self.dscale[ia]
+                q[it] -= 2.0 * self.cls_w[k - 1, 2 + ax] * th_cl[k - 1, ax] * self.dscale[it]
+        return q
 
     def _force_directions(self, k0: int) -> FloatArray:
         """(N, 2) the base acceleration the previous plan has at each new stage's middle
@@ -766,9 +887,11 @@ class CueingMpc:
         hi[self.oto_rows] = rhs
         if self.along:
             lo[self.jerk_rows], hi[self.jerk_rows] = self._jerk_bounds(acc)
+        q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
+            if self.w_cls > 0.0 else None
         t0 = time.perf_counter()
         c0 = time.thread_time()
-        ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0)
+        ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0, q)
         self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)
         self.stats.solves += 1
