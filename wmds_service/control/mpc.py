@@ -33,7 +33,12 @@ Formulation (N stages of lengths ``h_k``: the first ``mca.step_s``, growing by
 
 Without preview the vehicle's current specific force is predicted to decay
 (``mca.prediction_decay_s``), and its change since the solve is passed through per step
-(``mca.onset_passthrough``, :meth:`CueingMpc._pass_onset`).
+(``mca.onset_passthrough``, :meth:`CueingMpc._pass_onset`). And the plan is held near what
+the classical MCA would command for that prediction (:func:`classical_rollout`): a cost
+``w_classical (a - a_cl)^2 / thr^2 + w_classical (g (theta - theta_cl))^2 / thr^2`` per node,
+so that where the prediction is poor it falls back toward the classical law, with the hall
+constraint and the perception cost on top (``mca.w_classical``; only the linear cost changes
+between solves).
 
 A solve that fails or stops at ``max_iter`` never leaves the platform without a command: the
 previous plan continues (shifted to the current time) for at most ``fallback_hold_s``, then the
@@ -491,6 +496,9 @@ class CueingMpc:
         self.cls_w = np.zeros((self.n, 4))  # per node 1..N: a_x, a_y, theta_x, theta_y
         self._build(sp)
         self.q0 = self.q.copy()
+        if self.w_cls > 0.0:  # compile / load the kernel before the first timed solve
+            self._classical_q(np.zeros((self.n, 2)), np.zeros(self.n), np.zeros(2),
+                              np.zeros(2), np.zeros(2), np.zeros(2))
         self.along = jerk_along(m)
         if self.along:
             self.l[self.jerk_rows], self.u[self.jerk_rows] = self._jerk_bounds(
@@ -767,29 +775,9 @@ class CueingMpc:
         t = (self.offsets[:-1] + 0.5 * self.steps) * self.dt
         decay = np.exp(-t / tau) if tau > 0 else np.ones(self.n)
         f = self.f_veh[min(k0, kmax - 1)][None, :] * decay[:, None]
-        mode = self.control.mca.prediction_stop
-        if mode:
-            f0 = self.f_veh[min(k0, kmax - 1)]
-            v = float(self.refs[min(k0, kmax - 1), REF.SPEED])
-            t_stop = self._stop_time(v, float(f0[0]))
-            if t_stop is not None:
-                t_start = self.offsets[:-1] * self.dt
-                frac = np.clip((t_stop - t_start) / self.hs, 0.0, 1.0)
-                f[:, 0] = f0[0] * frac
-                if mode == 2:
-                    f[:, 1] *= frac
         r = self.yaw_rate[min(k0, kmax - 1)]
         heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
         return f, heading
-
-    def _stop_time(self, v: float, fx: float) -> float | None:
-        """Without preview, a braking vehicle (its speed ``v`` and longitudinal specific
-        force ``fx`` of opposite signs) comes to rest: at ``|v| / |fx|`` if it keeps its
-        deceleration (then the force ends: ``integral fx dt = -v`` as for any stopping
-        profile). None when it does not brake (``|fx|`` below ``mca.stop_force_m_s2``)."""
-        if v * fx >= 0.0 or abs(fx) < self.control.mca.stop_force_m_s2:
-            return None
-        return abs(v) / abs(fx)
 
     def _classical_q(self, f: FloatArray, heading: FloatArray, p0: FloatArray, v0: FloatArray,
                      th0: FloatArray, w0: FloatArray) -> FloatArray:
@@ -887,10 +875,10 @@ class CueingMpc:
         hi[self.oto_rows] = rhs
         if self.along:
             lo[self.jerk_rows], hi[self.jerk_rows] = self._jerk_bounds(acc)
-        q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
-            if self.w_cls > 0.0 else None
         t0 = time.perf_counter()
         c0 = time.thread_time()
+        q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
+            if self.w_cls > 0.0 else None
         ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0, q)
         self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)

@@ -153,9 +153,7 @@ class Mca:
     horizon_s: float = 3.0
     prediction_decay_s: float = 1.0
     onset_passthrough: int = 1
-    prediction_stop: int = 0
-    stop_force_m_s2: float = 0.1
-    w_classical: float = 0.0
+    w_classical: float = 1.0
     classical_substep_s: float = 0.02
     jerk_along_force: int = 2
     hall_radius_m: float = 10.0
@@ -278,9 +276,6 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.preview", "must be 0/false or 1/true")
     if m.onset_passthrough not in (0, 1):
         raise ParameterError("mca.onset_passthrough", "must be 0 (off) or 1 (on)")
-    if m.prediction_stop not in (0, 1, 2):
-        raise ParameterError("mca.prediction_stop", "must be 0 (off), 1 (longitudinal) or 2 "
-                             "(longitudinal, and the lateral force ends at the stop)")
     if m.w_classical < 0:
         raise ParameterError("mca.w_classical", f"must be >= 0, got {m.w_classical}")
     if not 0 < m.classical_substep_s <= m.step_s:
