@@ -267,23 +267,6 @@ def _reweight(
 
 
 @kernel
-def _fixed_point_weights(fzs: FloatArray, wx: FloatArray, wy: FloatArray, nu: FloatArray,
-                         weights: FloatArray) -> None:
-    """The reweighting's weights at the equal-utilisation point ``nu`` (its fixed point,
-    c_i = Fz_i / |A_i^T nu|, scaled as :func:`_reweight` keeps them), so that a step on which
-    the warm Newton fails restarts the reweighting from the present distribution, not from
-    the weights of the last step that needed it."""
-    cmax = 0.0
-    for i in range(3):
-        a0 = nu[0] - wy[i] * nu[2]
-        a1 = nu[1] + wx[i] * nu[2]
-        weights[i] = fzs[i] / max(math.sqrt(a0 * a0 + a1 * a1), 1e-300)
-        cmax = max(cmax, weights[i])
-    for i in range(3):
-        weights[i] = max(weights[i] / cmax, MIN_WEIGHT_RATIO)
-
-
-@kernel
 def _finish(b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, f_out: FloatArray,
             mu_limit: float, work: FloatArray) -> float:
     """Exact constraint projection, then the friction cap; returns the max utilisation."""
@@ -341,7 +324,6 @@ def distribute_forces(
         if _newton_nu(b, fzs, wx, wy, nu, f_out, work[DW.NEWTON:DW.FINISH]):
             for j in range(3):
                 nu_io[j] = nu[j]
-            _fixed_point_weights(fzs, wx, wy, nu, weights)
             return _finish(b, fzs, wx, wy, f_out, mu_limit, work[DW.FINISH:DW.N])
     best = work[DW.BEST:DW.BEST + 6]
     best_lam = work[DW.BEST_LAM:DW.BEST_LAM + 3]
