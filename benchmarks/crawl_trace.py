@@ -38,7 +38,7 @@ from urban_jerk import perturbed_params, planar_jerk  # noqa: E402
 
 from plant.layout import X  # noqa: E402
 from wmds_service.cli.command import parse_set  # noqa: E402
-from wmds_service.control.layout import WS, D  # noqa: E402
+from wmds_service.control.layout import D  # noqa: E402
 from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.runner import prepare_job, run_job  # noqa: E402
 
@@ -56,9 +56,8 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 
 def trace(scenario: str, setup: str, params: dict[str, Any]) -> tuple[np.ndarray, Any, float]:
-    """(calls, 9) rows vx, vy, fx, fy, previous demand, new demand, target, slip angle, the
-    blend's force factor (``WS.F_BLEND``: rate-bounded with ``mc.blend_time_s``) (wheels 0, 1,
-    2 in turn each step), the control parameters and the control step [s]."""
+    """(calls, 8) rows vx, vy, fx, fy, previous demand, new demand, target, slip angle (wheels
+    0, 1, 2 in turn each step), the control parameters and the control step [s]."""
     if os.environ.get("WMDS_NO_JIT") != "1":
         raise SystemExit("the trace wraps wheel_command: run with WMDS_NO_JIT=1")
     import wmds_service.control.motion_control as mc
@@ -69,7 +68,7 @@ def trace(scenario: str, setup: str, params: dict[str, Any]) -> tuple[np.ndarray
     def recorded(c, tp, vx, vy, fx, fy, fz, ws, ws_new):  # type: ignore[no-untyped-def]
         before = float(ws[0])
         out = original(c, tp, vx, vy, fx, fy, fz, ws, ws_new)
-        rows.append((vx, vy, fx, fy, before, out[0], out[3], out[2], float(ws_new[WS.F_BLEND])))
+        rows.append((vx, vy, fx, fy, before, out[0], out[3], out[2]))
         return out
 
     mc.wheel_command = recorded
@@ -83,13 +82,14 @@ def trace(scenario: str, setup: str, params: dict[str, Any]) -> tuple[np.ndarray
 def branch_figures(a: np.ndarray, control: Any, dt: float, window: tuple[float, float] | None,
                    every: int) -> None:
     v_stand = control.mc.standstill_speed_m_s
+    f_hold = control.mc.hold_force_n
     for i in range(3):
-        vx, vy, fx, fy, prev, _, target, _, s_f = a[i::3].T
+        vx, vy, fx, fy, prev, _, target, _ = a[i::3].T
         t = np.arange(len(vx)) * dt
         speed = np.hypot(vx, vy)
         f_mag = np.hypot(fx, fy)
         w = _smoothstep(speed / v_stand)
-        wf = (1.0 - w) * s_f  # the factor wheel_command used (memoryless: smoothstep of |F|)
+        wf = (1.0 - w) * _smoothstep(f_mag / f_hold - 1.0)
         wh = 1.0 - w - wf
         th_flip = np.abs(_wrap(np.arctan2(vy, vx) - prev)) > 0.5 * np.pi
         rho_flip = np.abs(_wrap(np.arctan2(fy, fx) - prev)) > 0.5 * np.pi
@@ -110,10 +110,10 @@ def branch_figures(a: np.ndarray, control: Any, dt: float, window: tuple[float, 
     for k in range(int(window[0] / dt), int(window[1] / dt), every):
         line = f"t={k * dt:7.3f}"
         for i in range(3):
-            vx, vy, fx, fy, _, dem, target, _, s_f = a[3 * k + i]
+            vx, vy, fx, fy, _, dem, target, _ = a[3 * k + i]
             speed = float(np.hypot(vx, vy))
             w = float(_smoothstep(np.array(speed / v_stand)))
-            wf = (1.0 - w) * float(s_f)
+            wf = (1.0 - w) * float(_smoothstep(np.array(np.hypot(fx, fy) / f_hold - 1.0)))
             line += (f" | {i}: v {speed:.3f} th {np.arctan2(vy, vx):+.2f} rho "
                      f"{np.arctan2(fy, fx):+.2f} F {np.hypot(fx, fy):4.0f} w {w:.2f} wf {wf:.2f}"
                      f" tgt {target:+.3f} dem {dem:+.3f}")

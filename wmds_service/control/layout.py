@@ -74,8 +74,7 @@ class WS(IntEnum):
     KAPPA_PREV = 2  # previous slip ratio of the MF slip model, Newton start
     MF_JAC = 3  # the MF slip model's tire partials (3..6): dFx/dk, dFx/da, dFy/dk, dFy/da
     F_BLEND = 7  # -, the standstill blend's force factor smoothstep(|F|/f_hold - 1), rate-bounded
-    SGN = 8  # +1 forward / -1 backward: the previous velocity-heading choice (0: none yet)
-    N = 9
+    N = 8
 
 
 class CS(IntEnum):
@@ -96,13 +95,13 @@ class CS(IntEnum):
     AX_DEM_PREV = 12  # previous MCA demand, for the PI error against the latest IMU sample
     AY_DEM_PREV = 13
     YAW_DEM_PREV = 14
-    WHEEL = 15  # per-wheel blocks (15..41): wheel i at WHEEL + i * WS.N, fields in WS
-    ALLOC_W = 42  # allocation reweighting state (42..44), warm start
-    ALLOC_NU = 45  # previous equal-utilisation multipliers (45..47), allocation Newton start
-    OBS_Z = 48  # observer estimate (48..55): px, py, vx, vy, psi, b_ax, b_ay, b_r
-    OBS_P = 56  # observer covariance, 8x8 row-major (56..119)
-    STEER_MIS = 120  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    N = 121
+    WHEEL = 15  # per-wheel blocks (15..38): wheel i at WHEEL + i * WS.N, fields in WS
+    ALLOC_W = 39  # allocation reweighting state (39..41), warm start
+    ALLOC_NU = 42  # previous equal-utilisation multipliers (42..44), allocation Newton start
+    OBS_Z = 45  # observer estimate (45..52): px, py, vx, vy, psi, b_ax, b_ay, b_r
+    OBS_P = 53  # observer covariance, 8x8 row-major (53..116)
+    STEER_MIS = 117  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
+    N = 118
 
 
 class D(IntEnum):
@@ -196,6 +195,4 @@ class C(IntEnum):
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
     BLEND_T = 77  # s, washout on: the blend's force factor crosses 0..1 in no less (0: memoryless)
-    BLEND_MODE = 78  # experiment: 0 rate bound, 1 first-order lag, 2 rate bound on falling only
-    HEAD_HYST = 79  # rad, experiment: hysteresis of the forward/backward heading choice
-    N = 80
+    N = 78

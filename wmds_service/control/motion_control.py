@@ -265,16 +265,7 @@ def wheel_command(
     else:
         theta = delta_now
     sgn = 1.0
-    h = c[C.HEAD_HYST]
-    if h > 0.0 and c[C.WO_ON] != 0.0 and ws[WS.SGN] != 0.0:
-        # keep the previous choice unless it lies more than pi/2 + h off the current angle
-        if ws[WS.SGN] < 0.0:
-            theta = theta + math.pi
-            sgn = -1.0
-        if abs(wrap_pi(theta - delta_now)) > 0.5 * math.pi + h:
-            theta = theta + math.pi
-            sgn = -sgn
-    elif abs(wrap_pi(theta - delta_now)) > 0.5 * math.pi:
+    if abs(wrap_pi(theta - delta_now)) > 0.5 * math.pi:
         theta = theta + math.pi
         sgn = -1.0
     alpha = 0.0
@@ -304,13 +295,7 @@ def wheel_command(
         # demand that crosses the band within one step does not swap the heading at once
         s_prev = ws[WS.F_BLEND]
         ds_max = c[C.DT] / t_bl
-        mode = int(c[C.BLEND_MODE])
-        if mode == 1:
-            s_f = s_prev + ds_max * (s_f - s_prev)
-        elif mode == 2:
-            s_f = max(s_f, s_prev - ds_max)
-        else:
-            s_f = s_prev + min(max(s_f - s_prev, -ds_max), ds_max)
+        s_f = s_prev + min(max(s_f - s_prev, -ds_max), ds_max)
     wf = (1.0 - w) * s_f
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
@@ -334,7 +319,6 @@ def wheel_command(
     ws_new[WS.ALPHA_PREV] = alpha * w
     ws_new[WS.KAPPA_PREV] = kappa
     ws_new[WS.F_BLEND] = s_f
-    ws_new[WS.SGN] = sgn if speed > 1e-9 else ws[WS.SGN]
     return delta_dem, f_long * c[C.R_WHEEL], alpha * w, target  # eq. (1)
 
 

@@ -103,8 +103,6 @@ class MotionControl:
     steer_jerk_limit_m_s3: float = 2.0
     relaxation_length_m: float = 0.33
     blend_time_s: float = 0.0
-    blend_mode: int = 0
-    heading_hysteresis_rad: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -420,8 +418,6 @@ def build_control_vector(
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
     c[C.SIGMA_Y] = control.mc.relaxation_length_m
     c[C.BLEND_T] = control.mc.blend_time_s
-    c[C.BLEND_MODE] = control.mc.blend_mode
-    c[C.HEAD_HYST] = control.mc.heading_hysteresis_rad
     c[C.MCA_MODE] = control.mca.mode
     return c
 
