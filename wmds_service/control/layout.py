@@ -73,8 +73,7 @@ class WS(IntEnum):
     ALPHA_PREV = 1  # rad, previous slip-angle demand, Newton start
     KAPPA_PREV = 2  # previous slip ratio of the MF slip model, Newton start
     MF_JAC = 3  # the MF slip model's tire partials (3..6): dFx/dk, dFx/da, dFy/dk, dFy/da
-    F_BLEND = 7  # -, the standstill blend's force factor smoothstep(|F|/f_hold - 1), rate-bounded
-    N = 8
+    N = 7
 
 
 class CS(IntEnum):
@@ -95,13 +94,13 @@ class CS(IntEnum):
     AX_DEM_PREV = 12  # previous MCA demand, for the PI error against the latest IMU sample
     AY_DEM_PREV = 13
     YAW_DEM_PREV = 14
-    WHEEL = 15  # per-wheel blocks (15..38): wheel i at WHEEL + i * WS.N, fields in WS
-    ALLOC_W = 39  # allocation reweighting state (39..41), warm start
-    ALLOC_NU = 42  # previous equal-utilisation multipliers (42..44), allocation Newton start
-    OBS_Z = 45  # observer estimate (45..52): px, py, vx, vy, psi, b_ax, b_ay, b_r
-    OBS_P = 53  # observer covariance, 8x8 row-major (53..116)
-    STEER_MIS = 117  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    N = 118
+    WHEEL = 15  # per-wheel blocks (15..35): wheel i at WHEEL + i * WS.N, fields in WS
+    ALLOC_W = 36  # allocation reweighting state (36..38), warm start
+    ALLOC_NU = 39  # previous equal-utilisation multipliers (39..41), allocation Newton start
+    OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
+    OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
+    STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
+    N = 115
 
 
 class D(IntEnum):
@@ -194,5 +193,4 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    BLEND_T = 77  # s, washout on: the blend's force factor crosses 0..1 in no less (0: memoryless)
-    N = 78
+    N = 77

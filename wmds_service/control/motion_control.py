@@ -288,15 +288,7 @@ def wheel_command(
         rho_h = rho_h + math.pi
     # the force direction takes over only for a clear demand (f_hold .. 2 f_hold), so that
     # small residual demands at standstill do not turn the wheels around
-    s_f = smoothstep(f_mag / c[C.F_HOLD] - 1.0)
-    t_bl = c[C.BLEND_T]
-    if t_bl > 0.0 and c[C.WO_ON] != 0.0:
-        # issue #11/#15: the factor follows its target at most dt / blend_time per step, so a
-        # demand that crosses the band within one step does not swap the heading at once
-        s_prev = ws[WS.F_BLEND]
-        ds_max = c[C.DT] / t_bl
-        s_f = s_prev + min(max(s_f - s_prev, -ds_max), ds_max)
-    wf = (1.0 - w) * s_f
+    wf = (1.0 - w) * smoothstep(f_mag / c[C.F_HOLD] - 1.0)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
     if w >= 1.0:
@@ -318,7 +310,6 @@ def wheel_command(
     ws_new[WS.DELTA_DEM] = delta_dem
     ws_new[WS.ALPHA_PREV] = alpha * w
     ws_new[WS.KAPPA_PREV] = kappa
-    ws_new[WS.F_BLEND] = s_f
     return delta_dem, f_long * c[C.R_WHEEL], alpha * w, target  # eq. (1)
 
 

@@ -102,7 +102,6 @@ class MotionControl:
     spin_damping_speed_m_s: float = 5.0
     steer_jerk_limit_m_s3: float = 2.0
     relaxation_length_m: float = 0.33
-    blend_time_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -417,7 +416,6 @@ def build_control_vector(
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
     c[C.SIGMA_Y] = control.mc.relaxation_length_m
-    c[C.BLEND_T] = control.mc.blend_time_s
     c[C.MCA_MODE] = control.mca.mode
     return c
 
