@@ -66,8 +66,10 @@ def test_build_kernels_builds_once_then_is_current(built: dict[str, object]) -> 
     assert check.returncode == 0 and json.loads(check.stdout)["current"] is True
 
 
-@pytest.mark.parametrize("params", [{}, {"mca.mode": "mpc"}, {"mc.state_source": 2}],
-                         ids=["classical", "mpc", "observer"])
+@pytest.mark.parametrize("params", [{}, {"mca.mode": "mpc"},
+                                    {"mca.mode": "mpc", "mca.preview": 0},
+                                    {"mc.state_source": 2}],
+                         ids=["classical", "mpc", "mpc-no-preview", "observer"])
 def test_a_run_on_the_module_writes_the_jits_bytes_without_numba(
         built: dict[str, object], tmp_path: Path, params: dict[str, object]) -> None:
     aot = _probe(tmp_path / "aot", params, aot=True)

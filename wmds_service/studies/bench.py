@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from plant import _aot
 from plant._jit import JIT_ENABLED, kernel, kernel_source_hash
 from plant.model import plant_step
 from plant.tire import tire_forces
@@ -376,6 +377,9 @@ def run_bench(
 
     # ---- the whole loop, compile excluded
     wall_s, cpu_s, result = _best(lambda: simulate(ref, st, plant, control), repeats)
+    # what the loop ran on (the component loops below are kernels of this module, which the
+    # ahead-of-time module does not hold: they turn the process over to the JIT)
+    kernels = _aot.status()["kernels"] if JIT_ENABLED else "python"
     n = result.n_steps
     sim_s = n * plant.solver.dt_s
 
@@ -394,6 +398,7 @@ def run_bench(
         "timing": f"best of {repeats}, time.perf_counter",
         "cpu_affinity": affinity,
         "jit": JIT_ENABLED,
+        "kernels": kernels,
         "kernel_source_hash": kernel_source_hash(),
         "realtime_factor": sim_s / wall_s,
         "wall_s": wall_s,
@@ -443,6 +448,8 @@ def format_report(r: dict[str, Any]) -> str:
         return "n/a" if v is None else f"{v:{fmt}} {unit}"
 
     hit = {True: "cache hit", False: "compiled", None: "no JIT"}[r["compile_cache_hit"]]
+    if r.get("kernels") == "aot":
+        hit = "ahead-of-time module, no numba"
     over = ", EXCEEDED" if r.get("peak_rss_ok") is False else ""
     lines = [
         f"{r['scenario']} x {r['setup']}: {r['duration_s']:.1f} s simulated, "
