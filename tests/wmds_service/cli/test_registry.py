@@ -18,7 +18,8 @@ from wmds_service.cli.registry import COMMANDS, build_parser, main
 ROOT = Path(__file__).resolve().parents[3]
 # every command of this layer, in the order of ``wmds --help`` (``serve`` is api's)
 EXPECTED = ("run", "scenarios", "setups", "params", "reproduce", "regress", "sweep", "tire-study",
-            "bench", "scenarios-report", "compare-cueing", "sumo-maneuvers", "tune")
+            "bench", "scenarios-report", "compare-cueing", "sumo-maneuvers", "tune",
+            "build-kernels")
 NOT_COMMANDS = {"command", "registry", "__main__"}
 
 
