@@ -309,6 +309,18 @@ def to_jit(reason: str) -> None:
 # --- building -------------------------------------------------------------------------
 
 
+def why_not_buildable() -> str | None:
+    """Why this process cannot build the module (None when it can): kernels not compiled
+    (``WMDS_NO_JIT=1``), or no C compiler for ``numba.pycc``'s C part."""
+    import shutil
+
+    if os.environ.get("WMDS_NO_JIT", "0") in ("1", "true", "yes"):
+        return "WMDS_NO_JIT=1: the kernels are not compiled"
+    if not any(shutil.which(c) for c in (os.environ.get("CC", "cc"), "cc", "gcc", "clang")):
+        return "no C compiler (cc, gcc or clang; or $CC): numba.pycc needs one"
+    return None
+
+
 @dataclass(frozen=True)
 class Export:
     """One signature of one kernel to compile: the plain function, its options, the numba

@@ -88,6 +88,9 @@ def build(force: bool = False) -> dict[str, Any]:
     directory, why = module_state()
     if why is None and not force:
         return {"directory": str(directory), "built": False, "reason": "up to date"}
+    cannot = _aot.why_not_buildable()
+    if cannot is not None:
+        raise RuntimeError(f"cannot build the kernel module: {cannot}; runs use the JIT")
     proc = run_python(["-m", "wmds_service.kernels"], env_extra={"WMDS_AOT": "0"},
                       numba_cache_dir=_jit.cache_base_dir())
     if proc.returncode != 0:

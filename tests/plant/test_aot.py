@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,13 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plant import _aot, _jit
+from plant import _aot
 
-pytestmark = [
-    pytest.mark.skipif(not _jit.JIT_ENABLED, reason="WMDS_NO_JIT=1: numba compilation is off"),
-    pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
-                       reason="no C compiler: numba.pycc cannot build the module"),
-]
+pytestmark = pytest.mark.skipif(_aot.why_not_buildable() is not None,
+                                reason=str(_aot.why_not_buildable()))
 
 ROOT = Path(__file__).resolve().parents[2]
 

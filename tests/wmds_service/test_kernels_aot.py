@@ -5,20 +5,16 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from plant import _jit
+from plant import _aot
 
-pytestmark = [
-    pytest.mark.skipif(not _jit.JIT_ENABLED, reason="WMDS_NO_JIT=1: numba compilation is off"),
-    pytest.mark.skipif(shutil.which("cc") is None and shutil.which("gcc") is None,
-                       reason="no C compiler: numba.pycc cannot build the module"),
-]
+pytestmark = pytest.mark.skipif(_aot.why_not_buildable() is not None,
+                                reason=str(_aot.why_not_buildable()))
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -93,3 +89,13 @@ def test_check_says_why_a_module_is_not_current(tmp_path: Path) -> None:
     assert proc.returncode == 1
     report = json.loads(proc.stdout)
     assert report["current"] is False and report["reason"] == "not built"
+
+
+def test_without_a_c_compiler_the_build_says_so_and_runs_keep_the_jit(tmp_path: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PATH=str(tmp_path), CC="no-such-compiler")
+    proc = subprocess.run([sys.executable, "-m", "api.cli", "build-kernels"], env=env,
+                          cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert proc.returncode == 1
+    assert "cannot build the kernel module: no C compiler" in proc.stdout
+    assert not (tmp_path / "cache" / "aot").exists()
