@@ -379,7 +379,6 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
         return compile_extra(typingctx, targetctx, func, args, return_type, own, locals, **kw)
 
     cc = CC(module_name, source_module=__name__)
-    cc.output_dir = str(directory)
     cc.target_cpu = "host"
     cc.verbose = False
     table: dict[str, list[tuple[list[str], str]]] = {}
@@ -394,13 +393,17 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
     setattr(AOTCPUCodegen, "_customize_tm_features",  # noqa: B010
             lambda self: self._get_host_cpu_features())
     try:
-        with tempfile.TemporaryDirectory() as tmp:
+        # built in a temporary directory next to the target and moved in whole: a process
+        # loading the module, or a second build at the same time, never sees a partial file
+        with tempfile.TemporaryDirectory(dir=directory, prefix=".build-") as tmp:
+            cc.output_dir = tmp
             cwd = os.getcwd()
             os.chdir(tmp)  # distutils writes its temporaries next to the working directory
             try:
                 cc.compile()
             finally:
                 os.chdir(cwd)
+            os.replace(Path(tmp) / cc.output_file, directory / cc.output_file)
     finally:
         setattr(pycc_compiler, "compile_extra", compile_extra)  # noqa: B010
         setattr(AOTCPUCodegen, "_customize_tm_features", features)  # noqa: B010
@@ -412,7 +415,7 @@ def build(exports: list[Export], sources: Iterable[Path], cache_base: Path) -> P
     for old in directory.glob("wmds_kernels_*"):
         if old.name != cc.output_file:
             old.unlink(missing_ok=True)
-    part = directory / (MANIFEST + ".part")
+    part = directory / f"{MANIFEST}.{os.getpid()}.part"
     part.write_text(json.dumps(manifest, indent=1, sort_keys=True))
     part.replace(directory / MANIFEST)
     return directory
