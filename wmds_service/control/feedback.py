@@ -65,10 +65,6 @@ def pi_rejection(
     v_full = c[C.KI_V_FULL] if classical_step else c[C.KI_V_FULL_MPC]
     if c[C.WO_ON] != 0.0 and speed < v_full:
         ks = speed / v_full
-        if classical_step and c[C.KI_CRAWL_V] > 0.0 and speed < c[C.KI_CRAWL_V]:
-            t = speed / c[C.KI_CRAWL_V]
-            ks = max(ks, c[C.KI_CRAWL] * (1.0 - t * t * (3.0 - 2.0 * t)))
-    ks_sched = ks
     kz = 1.0
     leak_g = leak
     # not under a model-predictive plan, which is jerk-bounded (the crawl bound) and keeps the
@@ -82,27 +78,9 @@ def pi_rejection(
             leak_g = leak - (1.0 - gate) * dt / c[C.REALIGN_LEAK_S]
     ix = min(max(leak_g * cs[CS.I_AX] + ks * c[C.KI_AX] * ex * dt, -lim_a), lim_a)
     iy = min(max(leak_g * cs[CS.I_AY] + ks * c[C.KI_AY] * ey * dt, -lim_a), lim_a)
+    iz = min(max(leak_g * cs[CS.I_YAW] + kz * c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
     cs_new[CS.I_AX] = ix
     cs_new[CS.I_AY] = iy
-    t_slow = c[C.KI_SLOW_T]
-    if classical_step and c[C.WO_ON] != 0.0 and t_slow > 0.0:
-        # the part of Ki the speed schedule takes off, integrated through a low-pass
-        # (a lag compensator): full Ki on slow errors, the scheduled Ki near the crossover
-        a = min(dt / t_slow, 1.0)
-        lpx = cs[CS.LP_AX] + a * (ex - cs[CS.LP_AX])
-        lpy = cs[CS.LP_AY] + a * (ey - cs[CS.LP_AY])
-        k_slow = (1.0 - ks_sched) * kz  # kz: the re-alignment gate (1 without it)
-        isx = leak_g * cs[CS.IS_AX] + k_slow * c[C.KI_AX] * lpx * dt
-        isy = leak_g * cs[CS.IS_AY] + k_slow * c[C.KI_AY] * lpy * dt
-        isx = min(max(isx, -lim_a - ix), lim_a - ix)
-        isy = min(max(isy, -lim_a - iy), lim_a - iy)
-        cs_new[CS.LP_AX] = lpx
-        cs_new[CS.LP_AY] = lpy
-        cs_new[CS.IS_AX] = isx
-        cs_new[CS.IS_AY] = isy
-        ix += isx
-        iy += isy
-    iz = min(max(leak_g * cs[CS.I_YAW] + kz * c[C.KI_YAW] * ez * dt, -lim_z), lim_z)
     cs_new[CS.I_YAW] = iz
     return (ax_dem + (c[C.KP_AX] * ex + ix), ay_dem + (c[C.KP_AY] * ey + iy),
             yaw_dem + (c[C.KP_YAW] * ez + iz))

@@ -100,11 +100,7 @@ class CS(IntEnum):
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
     STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    LP_AX = 115  # m/s^2, ax, ay errors low-passed with pi.ki_slow_time_s (the slow path)
-    LP_AY = 116
-    IS_AX = 117  # m/s^2, slow-path integrators: the part of Ki the speed schedule took off
-    IS_AY = 118
-    N = 119
+    N = 115
 
 
 class D(IntEnum):
@@ -197,7 +193,4 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    KI_CRAWL = 77  # washout on: the scheduled ax, ay integral gain kept at this fraction ...
-    KI_CRAWL_V = 78  # m/s, ... at standstill, faded out (smoothstep) up to this speed (0: off)
-    KI_SLOW_T = 79  # s, washout on: low-pass of the slow integral path (0: off)
-    N = 80
+    N = 77

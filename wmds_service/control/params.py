@@ -137,9 +137,6 @@ class PI:
     realign_angle_rad: float = 0.1
     realign_leak_s: float = 0.5
     ki_full_speed_mpc_m_s: float = 2.0
-    ki_crawl_fraction: float = 0.0
-    ki_crawl_speed_m_s: float = 0.0
-    ki_slow_time_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -422,9 +419,6 @@ def build_control_vector(
     c[C.KI_V_FULL_MPC] = pi.ki_full_speed_mpc_m_s
     c[C.REALIGN_RAD] = pi.realign_angle_rad
     c[C.REALIGN_LEAK_S] = pi.realign_leak_s
-    c[C.KI_CRAWL] = pi.ki_crawl_fraction
-    c[C.KI_CRAWL_V] = pi.ki_crawl_speed_m_s
-    c[C.KI_SLOW_T] = pi.ki_slow_time_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
