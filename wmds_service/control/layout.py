@@ -100,8 +100,7 @@ class CS(IntEnum):
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
     STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    SLIP_LP = 115  # m/s, the wheels' measured slip velocity low-passed (115..117), spin damping
-    N = 118
+    N = 115
 
 
 class D(IntEnum):
@@ -194,5 +193,4 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    SPIN_HP_S = 77  # s, the spin damping acts on the slip velocity high-passed with this (0: off)
-    N = 78
+    N = 77

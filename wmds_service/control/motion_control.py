@@ -315,8 +315,7 @@ def wheel_command(
 
 @inline_kernel
 def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: int,
-                        vx: float, vy: float, fz: float, cs: NDArray[np.float64],
-                        cs_new: NDArray[np.float64]) -> float:
+                        vx: float, vy: float, fz: float) -> float:
     """Damping torque [N m] of wheel ``i``'s spin on its tread (beyond the paper, issue #11).
 
     The wheel's spin inertia on the tire's longitudinal tread spring is a ~25 Hz mode that
@@ -331,14 +330,7 @@ def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: 
     v_now = math.cos(dm) * vx + math.sin(dm) * vy
     w_sd = 1.0 - smoothstep(abs(v_now) / c[C.SPIN_DAMP_V])
     r_l = c[C.R0_TIRE] - fz / c[C.K_TIRE]
-    v_slip = y_meas[Y.WHEEL_SPEED + i] * r_l - v_now
-    t_hp = c[C.SPIN_HP_S]
-    if t_hp > 0.0:
-        lp = cs[CS.SLIP_LP + i]
-        lp += min(c[C.DT] / t_hp, 1.0) * (v_slip - lp)
-        cs_new[CS.SLIP_LP + i] = lp
-        v_slip -= lp
-    return c[C.SPIN_DAMP] * w_sd * r_l * v_slip
+    return c[C.SPIN_DAMP] * w_sd * r_l * (y_meas[Y.WHEEL_SPEED + i] * r_l - v_now)
 
 
 @inline_kernel
@@ -412,7 +404,7 @@ def motion_control_step(
         torque += c[C.RR_COEF] * fz[i] * smooth_sign(v_roll / RR_SPEED_SCALE_M_S)
         if c[C.SPIN_DAMP] > 0.0 and c[C.WO_ON] != 0.0:
             torque -= spin_damping_torque(c, y_meas, i, vxb - yaw_rate * wy,
-                                          vyb + yaw_rate * wx, fz[i], cs, cs_new)
+                                          vyb + yaw_rate * wx, fz[i])
         u[U.HUB_TORQUE + i] = torque
         u[U.STEER_ANGLE + i] = delta_dem
         d[D.SLIP_DEM + i] = alpha

@@ -101,7 +101,6 @@ class MotionControl:
     spin_damping_n_s_m: float = 2500.0
     spin_damping_speed_m_s: float = 5.0
     steer_jerk_limit_m_s3: float = 2.0
-    spin_damping_highpass_s: float = 0.0
     relaxation_length_m: float = 0.33
 
 
@@ -423,7 +422,6 @@ def build_control_vector(
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
-    c[C.SPIN_HP_S] = control.mc.spin_damping_highpass_s
     c[C.SIGMA_Y] = control.mc.relaxation_length_m
     c[C.MCA_MODE] = control.mca.mode
     return c
