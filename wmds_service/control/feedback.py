@@ -65,7 +65,6 @@ def pi_rejection(
     v_full = c[C.KI_V_FULL] if classical_step else c[C.KI_V_FULL_MPC]
     if c[C.WO_ON] != 0.0 and speed < v_full:
         ks = speed / v_full
-    ks_sched = ks
     kz = 1.0
     leak_g = leak
     # not under a model-predictive plan, which is jerk-bounded (the crawl bound) and keeps the
@@ -83,22 +82,7 @@ def pi_rejection(
     cs_new[CS.I_AX] = ix
     cs_new[CS.I_AY] = iy
     cs_new[CS.I_YAW] = iz
-    px = c[C.KP_AX] * ex
-    py = c[C.KP_AY] * ey
-    if classical_step and c[C.WO_ON] != 0.0 and c[C.KP_CRAWL] > 0.0:
-        a = min(dt / c[C.KP_CRAWL_T], 1.0)
-        efx = cs[CS.EF_AX] + a * (ex - cs[CS.EF_AX])
-        efy = cs[CS.EF_AY] + a * (ey - cs[CS.EF_AY])
-        cs_new[CS.EF_AX] = efx
-        cs_new[CS.EF_AY] = efy
-        kp = c[C.KP_CRAWL] * (1.0 - ks_sched) * realign_gate(cs[CS.STEER_MIS],
-                                                            c[C.KP_CRAWL_RAD])
-        if c[C.KP_CRAWL_V0] > 0.0:
-            tv = min(speed / c[C.KP_CRAWL_V0], 1.0)
-            kp *= tv * tv * (3.0 - 2.0 * tv)
-        px += kp * efx
-        py += kp * efy
-    return (ax_dem + (px + ix), ay_dem + (py + iy),
+    return (ax_dem + (c[C.KP_AX] * ex + ix), ay_dem + (c[C.KP_AY] * ey + iy),
             yaw_dem + (c[C.KP_YAW] * ez + iz))
 
 

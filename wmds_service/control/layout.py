@@ -100,9 +100,7 @@ class CS(IntEnum):
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
     STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    EF_AX = 115  # m/s^2, ax, ay errors low-passed for the crawl proportional term
-    EF_AY = 116
-    N = 117
+    N = 115
 
 
 class D(IntEnum):
@@ -195,8 +193,4 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    KP_CRAWL = 77  # washout on: proportional gain on the low-passed ax, ay error below KI_V_FULL
-    KP_CRAWL_T = 78  # s, the low-pass of that error
-    KP_CRAWL_RAD = 79  # rad, its own re-alignment gate angle
-    KP_CRAWL_V0 = 80  # m/s, faded in (smoothstep) from standstill up to this speed
-    N = 81
+    N = 77

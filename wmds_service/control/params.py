@@ -137,10 +137,6 @@ class PI:
     realign_angle_rad: float = 0.1
     realign_leak_s: float = 0.5
     ki_full_speed_mpc_m_s: float = 2.0
-    kp_crawl: float = 0.0
-    kp_crawl_filter_s: float = 0.02
-    kp_crawl_angle_rad: float = 0.1
-    kp_crawl_min_speed_m_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -423,10 +419,6 @@ def build_control_vector(
     c[C.KI_V_FULL_MPC] = pi.ki_full_speed_mpc_m_s
     c[C.REALIGN_RAD] = pi.realign_angle_rad
     c[C.REALIGN_LEAK_S] = pi.realign_leak_s
-    c[C.KP_CRAWL] = pi.kp_crawl
-    c[C.KP_CRAWL_T] = pi.kp_crawl_filter_s
-    c[C.KP_CRAWL_RAD] = pi.kp_crawl_angle_rad
-    c[C.KP_CRAWL_V0] = pi.kp_crawl_min_speed_m_s
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
