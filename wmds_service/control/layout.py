@@ -100,8 +100,7 @@ class CS(IntEnum):
     OBS_Z = 42  # observer estimate (42..49): px, py, vx, vy, psi, b_ax, b_ay, b_r
     OBS_P = 50  # observer covariance, 8x8 row-major (50..113)
     STEER_MIS = 114  # rad, the previous step's D.STEER_MIS (the PI's re-alignment gate)
-    SLIP_EST = 115  # rad, the tires' transient slip angles as the slip lead models them (115..117)
-    N = 118
+    N = 115
 
 
 class D(IntEnum):
@@ -194,7 +193,4 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    SLIP_LEAD_T = 77  # s, washout on: the steer demand leads the slip relaxation to this lag (0: off)
-    SLIP_LEAD_G = 78  # -, ... with the lead gain sigma / (v T) at most this
-    SLIP_LEAD_MODE = 79  # 0: weighted by the velocity heading's w; 1: faded in from v_stand
-    N = 80
+    N = 77

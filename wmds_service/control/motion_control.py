@@ -334,38 +334,6 @@ def spin_damping_torque(c: NDArray[np.float64], y_meas: NDArray[np.float64], i: 
 
 
 @inline_kernel
-def slip_lead(c: NDArray[np.float64], cs: NDArray[np.float64], cs_new: NDArray[np.float64],
-              i: int, vx: float, vy: float, alpha: float, delta_meas: float,
-              delta_prev: float) -> float:
-    """Steer lead [rad] of wheel ``i`` against the tire's slip relaxation (experiment).
-
-    The tire's transient slip follows the kinematic slip (measured steer angle minus the
-    velocity heading) with the lag sigma / v; the lead models it (``CS.SLIP_EST``) and adds
-    (g - 1) (alpha - w est), g = min(sigma / (v T), ``SLIP_LEAD_G``), so that the slip
-    reaches the demanded ``alpha`` (already weighted by the velocity heading's w) with the
-    lag T = ``SLIP_LEAD_T`` instead."""
-    v = math.hypot(vx, vy)
-    theta = delta_prev
-    if v > 1e-9:
-        theta = math.atan2(vy, vx)
-    if abs(wrap_pi(theta - delta_prev)) > 0.5 * math.pi:
-        theta = theta + math.pi
-    kin = wrap_pi(delta_meas - theta)
-    est = cs[CS.SLIP_EST + i]
-    est += min(c[C.DT] * v / c[C.SIGMA_Y], 1.0) * (kin - est)
-    cs_new[CS.SLIP_EST + i] = est
-    # only where the wheel follows its velocity (eq. 8 unblended): faded in from
-    # mc.standstill_speed_m_s to twice that
-    g = min(c[C.SIGMA_Y] / (max(v, 1e-9) * c[C.SLIP_LEAD_T]), c[C.SLIP_LEAD_G])
-    if g <= 1.0:
-        return 0.0
-    if int(c[C.SLIP_LEAD_MODE]) == 0:
-        return (g - 1.0) * (alpha - smoothstep(v / c[C.V_STAND]) * est)
-    wl = smoothstep(v / c[C.V_STAND] - 1.0)
-    return wl * (g - 1.0) * (alpha - est)
-
-
-@inline_kernel
 def motion_control_step(
     cs: NDArray[np.float64], cs_new: NDArray[np.float64], c: NDArray[np.float64],
     tp: NDArray[np.float64], ax_cmd: float, ay_cmd: float, yaw_cmd: float, vxb: float,
@@ -430,9 +398,6 @@ def motion_control_step(
             c, tp, vwx, vwy, f[2 * i], f[2 * i + 1], fz[i], cs[b:b + WS.N],
             cs_new[b:b + WS.N])
         mis = max(mis, abs(wrap_pi(target - y_meas[Y.STEER_ANGLE + i])))
-        if c[C.SLIP_LEAD_T] > 0.0 and c[C.WO_ON] != 0.0 and int(c[C.DYNAMIC]) == McMode.DYNAMIC:
-            delta_dem += slip_lead(c, cs, cs_new, i, vwx, vwy, alpha,
-                                   y_meas[Y.STEER_ANGLE + i], cs[b + WS.DELTA_DEM])
         # rolling-resistance feed-forward on eq. (1): My = R0 Fz QSY1 against the rolling
         # direction of the wheel along its steer direction (smooth through standstill)
         v_roll = math.cos(delta_dem) * vwx + math.sin(delta_dem) * vwy

@@ -101,9 +101,6 @@ class MotionControl:
     spin_damping_n_s_m: float = 2500.0
     spin_damping_speed_m_s: float = 5.0
     steer_jerk_limit_m_s3: float = 2.0
-    slip_lead_time_s: float = 0.0
-    slip_lead_max_gain: float = 4.0
-    slip_lead_mode: int = 0
     relaxation_length_m: float = 0.33
 
 
@@ -425,9 +422,6 @@ def build_control_vector(
     c[C.SPIN_DAMP] = control.mc.spin_damping_n_s_m
     c[C.SPIN_DAMP_V] = control.mc.spin_damping_speed_m_s
     c[C.STEER_JERK] = control.mc.steer_jerk_limit_m_s3
-    c[C.SLIP_LEAD_T] = control.mc.slip_lead_time_s
-    c[C.SLIP_LEAD_G] = control.mc.slip_lead_max_gain
-    c[C.SLIP_LEAD_MODE] = control.mc.slip_lead_mode
     c[C.SIGMA_Y] = control.mc.relaxation_length_m
     c[C.MCA_MODE] = control.mca.mode
     return c
