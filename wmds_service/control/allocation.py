@@ -12,7 +12,13 @@ iterate with the lowest maximum utilisation is kept: the min-max ("largest equal
 reserve") distribution. The reweighting is warm-started from the previous step's weights and
 then polished by Newton's method on the equal-utilisation equations (all three
 ``|F_i|/Fz_i`` equal, the min-max point when all wheels are active), which converges to
-round-off. When a wheel sits near the instantaneous centre of the demanded motion (large yaw
+round-off. In the closed loop the Newton starts from the previous step's multipliers and, when
+it converges, the reweighting is skipped; the weights are then set to the reweighting's fixed
+point at that solution, so that a step on which the Newton fails (the demand entering a regime
+without an equal point) restarts the reweighting from the present distribution rather than
+from the weights of the last step that needed it, which may be seconds and another wheel's
+regime old (that gave one-step force spikes of up to 1.3 kN, session 5).
+When a wheel sits near the instantaneous centre of the demanded motion (large yaw
 moment, little force) no such point exists, and the best reweighting iterate (lowest maximum)
 is kept, with that wheel below the others. A final minimum-norm projection makes the force and
 moment equations hold to round-off in every case.
@@ -267,6 +273,23 @@ def _reweight(
 
 
 @kernel
+def _fixed_point_weights(fzs: FloatArray, wx: FloatArray, wy: FloatArray, nu: FloatArray,
+                         weights: FloatArray) -> None:
+    """The reweighting's weights at the equal-utilisation point ``nu`` (its fixed point,
+    c_i = Fz_i / |A_i^T nu|, scaled as :func:`_reweight` keeps them), so that a step on which
+    the warm Newton fails restarts the reweighting from the present distribution, not from
+    the weights of the last step that needed it."""
+    cmax = 0.0
+    for i in range(3):
+        a0 = nu[0] - wy[i] * nu[2]
+        a1 = nu[1] + wx[i] * nu[2]
+        weights[i] = fzs[i] / max(math.sqrt(a0 * a0 + a1 * a1), 1e-300)
+        cmax = max(cmax, weights[i])
+    for i in range(3):
+        weights[i] = max(weights[i] / cmax, MIN_WEIGHT_RATIO)
+
+
+@kernel
 def _finish(b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, f_out: FloatArray,
             mu_limit: float, work: FloatArray) -> float:
     """Exact constraint projection, then the friction cap; returns the max utilisation."""
@@ -295,7 +318,8 @@ def distribute_forces(
     ----------
     fz : (3,) wheel loads [N] (weights of the friction utilisation)
     f_out : (6,) receives (Fx_0, Fy_0, Fx_1, Fy_1, Fx_2, Fy_2) [N], platform frame
-    weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold)
+    weights : (3,) reweighting state, read as the warm start and updated (all <= 0: cold);
+        after a converged Newton the fixed point of the reweighting at its solution
     work : (DISTRIBUTE_WORK,) scratch
     nu_io : (3,) optional, the previous step's equal-utilisation multipliers (zeros: none):
         Newton starts from them and the reweighting is skipped when it converges
@@ -324,6 +348,7 @@ def distribute_forces(
         if _newton_nu(b, fzs, wx, wy, nu, f_out, work[DW.NEWTON:DW.FINISH]):
             for j in range(3):
                 nu_io[j] = nu[j]
+            _fixed_point_weights(fzs, wx, wy, nu, weights)
             return _finish(b, fzs, wx, wy, f_out, mu_limit, work[DW.FINISH:DW.N])
     best = work[DW.BEST:DW.BEST + 6]
     best_lam = work[DW.BEST_LAM:DW.BEST_LAM + 3]
