@@ -219,3 +219,61 @@ def test_allocation_friction_cap_scales_all_wheels() -> None:
     np.testing.assert_allclose(_utilisation(f, fz), 0.3, rtol=1e-9)
     zero_util, zero_f = _allocate(0.0, 0.0, 0.0, fz)
     assert zero_util == 0.0 and np.all(zero_f == 0.0)
+
+
+def _swept_demands(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A smooth demand path: a 600 N force turning once while the yaw moment swings three
+    times between +-0.6 |F| R_c. It crosses into and out of the demands without an equal
+    point (a wheel near the instantaneous centre) six times, each wheel in turn."""
+    t = np.linspace(0.0, 1.0, n)
+    fx = 600.0 * np.cos(2.0 * math.pi * t)
+    fy = 600.0 * np.sin(2.0 * math.pi * t)
+    mz = 0.6 * 600.0 * R_C * np.cos(6.0 * math.pi * t)
+    return fx, fy, mz
+
+
+def test_allocation_closed_loop_follows_converged_distribution_across_regimes() -> None:
+    """The closed loop's state (weights and Newton multipliers carried from step to step) on
+    a smooth demand: where the warm Newton fails (entering a no-equal-point regime), the
+    reweighting restarts from weights of the present distribution, so the forces stay at the
+    converged min-max distribution of each step (a cold call run to convergence) and change
+    smoothly. Weights left from the last step that needed the reweighting (hundreds of steps
+    and another wheel's regime ago) put them 76 N off for one step on this path."""
+    fx, fy, mz = _swept_demands(4000)
+    weights = np.zeros(3)
+    nu = np.zeros(3)
+    work = np.empty(DISTRIBUTE_WORK)
+    f = np.empty(6)
+    f_prev = np.empty(6)
+    worst_dev = worst_step = worst_step_ref = worst_fixed_point = 0.0
+    failures = 0
+    for k in range(len(fx)):
+        fz = _newton_loads_numpy(fx[k] / MASS_KG, fy[k] / MASS_KG)
+        warm = bool(np.any(nu != 0.0))
+        distribute_forces(fx[k], fy[k], mz[k], fz, WX, WY, 3, NO_CAP, f, weights, work, nu)
+        newton_ok = bool(np.any(nu != 0.0))
+        failures += warm and not newton_ok
+        if warm and newton_ok:
+            # the weights are the reweighting's fixed point at the present distribution:
+            # F_i = s c_i A_i^T nu with one scale s for all wheels
+            g = np.column_stack([nu[0] - WY * nu[2], nu[1] + WX * nu[2]]) * weights[:, None]
+            s = np.sum(f.reshape(3, 2) * g) / np.sum(g * g)
+            worst_fixed_point = max(worst_fixed_point,
+                                    float(np.abs(f.reshape(3, 2) - s * g).max()))
+        _, f_ref = _allocate(fx[k], fy[k], mz[k], fz)
+        worst_dev = max(worst_dev, float(np.abs(f.reshape(3, 2) - f_ref).max()))
+        if k > 0:
+            worst_step = max(worst_step, float(np.abs(f - f_prev).max()))
+            worst_step_ref = max(worst_step_ref, float(np.abs(f_ref.ravel() - ref_prev).max()))
+        f_prev[:] = f
+        ref_prev = f_ref.ravel().copy()
+    print(f"closed-loop allocation on the swept path: {failures} warm-Newton failures, max "
+          f"|F - converged| {worst_dev:.2f} N, largest one-step change {worst_step:.2f} N "
+          f"(converged {worst_step_ref:.2f} N), weights off the fixed point by "
+          f"{worst_fixed_point:.1e} N")
+    assert failures >= 4  # the path does exercise the restart (6 regime entries)
+    assert worst_fixed_point < 1e-9 * 600.0
+    # the warm reweighting tracks the min-max iterate over a few steps after each entry
+    # (it converges only linearly there): within 2 % of the demanded force
+    assert worst_dev < 0.02 * 600.0
+    assert worst_step < 0.02 * 600.0
