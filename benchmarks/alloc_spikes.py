@@ -11,24 +11,36 @@ move of the step before. A spike is an allocation that is off for one step only 
 ``D.AX_CMD`` ... is smooth there): in the default code it comes from
 ``allocation.distribute_forces`` when its warm Newton (from the previous step's multipliers)
 fails and the reweighting restarts from the weights of the last step that needed it, which can
-be seconds old (README "Jolts at a crawl", session 5).
+be seconds old (README "Jolts at a crawl", session 5; fixed since: ``alloc_fix.md``).
+
+Per run also the driver's jerk (``urban_jerk.planar_jerk`` of ``SimulationResult.perceived``):
+its maximum after :data:`START_S` (the run's overall maximum is the start transient of the
+first steps) and the largest jerk within :data:`WINDOW_S` after each spike.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from wmds_service.cli.command import parse_set
-from wmds_service.control.layout import D
-from wmds_service.errors import InputError
-from wmds_service.runner import prepare_job, run_job
-from wmds_service.studies.compare_cueing import default_scenarios
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from urban_jerk import planar_jerk  # noqa: E402
+
+from wmds_service.cli.command import parse_set  # noqa: E402
+from wmds_service.control.layout import D  # noqa: E402
+from wmds_service.errors import InputError  # noqa: E402
+from wmds_service.runner import prepare_job, run_job  # noqa: E402
+from wmds_service.studies.compare_cueing import default_scenarios  # noqa: E402
 
 STEP_N = 50.0  # a wheel-force change [N per control step] counted as a step
 RETURN_FRACTION = 0.3  # a spike: the next step is back within this fraction of the move
+START_S = 0.5  # s, the start transient left out of the jerk maximum
+WINDOW_S = 0.1  # s, after a spike: the jerk it gives the driver
 
 
 def spikes(forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,9 +70,15 @@ def main(argv: list[str] | None = None) -> int:
         steps, spike = spikes(d[:, D.F_DEM:D.F_DEM + 3])
         worst = max((float(np.abs(d[k, D.F_DEM:D.F_DEM + 3] - d[k - 1, D.F_DEM:D.F_DEM + 3]).max())
                      for k in spike), default=0.0)
+        ax, ay, _ = result.perceived()
+        jerk = planar_jerk(ax, ay, dt)
+        start = int(round(START_S / dt))
+        after = [float(jerk[max(k - 5, 0):k + int(round(WINDOW_S / dt))].max()) for k in spike]
         print(f"{name:19s} wheel-force steps > {STEP_N:g} N: {len(steps):3d}, one-step spikes "
               f"{len(spike):2d} (largest {worst:4.0f} N) at "
-              + ", ".join(f"{k * dt:.3f}" for k in spike[:8]) + " s", flush=True)
+              + ", ".join(f"{k * dt:.3f}" for k in spike[:8]) + " s; driver's jerk max after "
+              f"{START_S:g} s {jerk[start:].max():.2f} m/s^3, after the spikes "
+              + (", ".join(f"{j:.2f}" for j in after[:8]) or "-"), flush=True)
     return 0
 
 

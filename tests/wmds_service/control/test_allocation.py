@@ -245,6 +245,7 @@ def test_allocation_closed_loop_follows_converged_distribution_across_regimes() 
     work = np.empty(DISTRIBUTE_WORK)
     f = np.empty(6)
     f_prev = np.empty(6)
+    ref_prev = np.empty(6)
     worst_dev = worst_step = worst_step_ref = worst_fixed_point = 0.0
     failures = 0
     for k in range(len(fx)):
@@ -266,7 +267,7 @@ def test_allocation_closed_loop_follows_converged_distribution_across_regimes() 
             worst_step = max(worst_step, float(np.abs(f - f_prev).max()))
             worst_step_ref = max(worst_step_ref, float(np.abs(f_ref.ravel() - ref_prev).max()))
         f_prev[:] = f
-        ref_prev = f_ref.ravel().copy()
+        ref_prev[:] = f_ref.ravel()
     print(f"closed-loop allocation on the swept path: {failures} warm-Newton failures, max "
           f"|F - converged| {worst_dev:.2f} N, largest one-step change {worst_step:.2f} N "
           f"(converged {worst_step_ref:.2f} N), weights off the fixed point by "
