@@ -14,18 +14,24 @@ left out).
 
 from __future__ import annotations
 
-import argparse
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from wmds_service.cli.command import parse_set
-from wmds_service.control.allocation import DISTRIBUTE_WORK, distribute_forces, wheel_loads
-from wmds_service.control.layout import C, D
-from wmds_service.control.params import SETUPS, build_control_vector
-from wmds_service.errors import InputError
-from wmds_service.runner import prepare_job, run_job
-from wmds_service.studies.compare_cueing import default_scenarios
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from alloc_spikes import traffic_arguments  # noqa: E402
+
+from wmds_service.control.allocation import (  # noqa: E402
+    DISTRIBUTE_WORK,
+    distribute_forces,
+    wheel_loads,
+)
+from wmds_service.control.layout import C, D  # noqa: E402
+from wmds_service.control.params import SETUPS, build_control_vector  # noqa: E402
+from wmds_service.runner import prepare_job, run_job  # noqa: E402
 
 EXCESS = 0.01  # relative excess of the max utilisation counted
 COLD_ITERATIONS = 30  # reweighting iterations of the cold reference (then its fallback)
@@ -61,20 +67,9 @@ def excess(name: str, setup: str, params: dict[str, Any]) -> tuple[float, int, i
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--setup", default="dynCLC")
-    ap.add_argument("--scenarios", default="", help="comma-separated (default: all traffic)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    a = ap.parse_args(argv)
-    if a.setup not in SETUPS:
-        ap.error(f"--setup {a.setup!r}: choose one of {', '.join(SETUPS)}")
-    try:
-        params: dict[str, Any] = {"workspace.limit_m": 10.0, **parse_set(a.set)}
-    except InputError as exc:
-        ap.error(str(exc))
-    names = a.scenarios.split(",") if a.scenarios else default_scenarios()
+    setup, params, names = traffic_arguments(__doc__.splitlines()[0], argv)
     for name in names:
-        worst, above, compared, t = excess(name, a.setup, params)
+        worst, above, compared, t = excess(name, setup, params)
         print(f"{name:19s} max utilisation above the min-max: largest {100 * worst:5.1f} % "
               f"(at {t:.3f} s), > {100 * EXCESS:g} % on {above} of {compared} steps", flush=True)
     return 0

@@ -33,6 +33,7 @@ from urban_jerk import planar_jerk  # noqa: E402
 
 from wmds_service.cli.command import parse_set  # noqa: E402
 from wmds_service.control.layout import D  # noqa: E402
+from wmds_service.control.params import SETUPS  # noqa: E402
 from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.runner import prepare_job, run_job  # noqa: E402
 from wmds_service.studies.compare_cueing import default_scenarios  # noqa: E402
@@ -52,19 +53,29 @@ def spikes(forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return steps, spike
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def traffic_arguments(description: str,
+                      argv: list[str] | None) -> tuple[str, dict[str, Any], list[str]]:
+    """``--setup``, ``--scenarios``, ``--set`` of the allocation benchmarks: the setup, the
+    parameters (hall radius 10 m unless set) and the scenarios (default: every traffic
+    scenario); a bad setup or ``--set`` item is an argparse error naming it."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--setup", default="dynCLC")
     ap.add_argument("--scenarios", default="", help="comma-separated (default: all traffic)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args(argv)
+    if a.setup not in SETUPS:
+        ap.error(f"--setup {a.setup!r}: choose one of {', '.join(SETUPS)}")
     try:
         params: dict[str, Any] = {"workspace.limit_m": 10.0, **parse_set(a.set)}
     except InputError as exc:
         ap.error(str(exc))
-    names = a.scenarios.split(",") if a.scenarios else default_scenarios()
+    return a.setup, params, a.scenarios.split(",") if a.scenarios else default_scenarios()
+
+
+def main(argv: list[str] | None = None) -> int:
+    setup, params, names = traffic_arguments(__doc__.splitlines()[0], argv)
     for name in names:
-        result, _ = run_job(prepare_job(name, a.setup, None, params))
+        result, _ = run_job(prepare_job(name, setup, None, params))
         d = np.asarray(result.diagnostics, dtype=float)
         dt = result.plant_params.solver.dt_s
         steps, spike = spikes(d[:, D.F_DEM:D.F_DEM + 3])
