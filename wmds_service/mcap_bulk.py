@@ -381,8 +381,10 @@ def write_json_mcap(fh: IO[bytes], topics: Sequence[Topic], columns: Sequence[np
         index = _message_indexes(channel_ids, log64[k0:k1], offsets[:m])
         return buf[:end].data, index, (k0, k1)  # no copy: a new buffer per chunk
 
-    def compress(data: memoryview) -> bytes:
-        return compressor.compress(data)
+    def compress(data: memoryview) -> tuple[bytes, int]:
+        # the CRC too, in this thread: zlib releases the GIL on large buffers, so the next
+        # chunk's kernels run meanwhile (27 MB: 0.06-0.18 s of the writer's thread)
+        return compressor.compress(data), zlib.crc32(data)
 
     with ThreadPoolExecutor(max_workers=1) as pool:
         pending = None
@@ -394,11 +396,11 @@ def write_json_mcap(fh: IO[bytes], topics: Sequence[Topic], columns: Sequence[np
                 nxt = (data, pool.submit(compress, data), index, k0, k1)
             if pending is not None:
                 data_p, fut, index_p, k0p, k1p = pending
-                packed = fut.result()
+                packed, crc = fut.result()
                 chunk = Chunk(compression="zstd", data=packed,
                               message_start_time=int(log64[k0p]),
                               message_end_time=int(log64[k1p - 1]),
-                              uncompressed_crc=zlib.crc32(data_p),
+                              uncompressed_crc=crc,
                               uncompressed_size=len(data_p))
                 chunk.write(rb)
                 chunk_bytes = rb.end()
