@@ -227,9 +227,11 @@ def _newton_nu(
 def _reweight(
     b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, c: FloatArray,
     iterations: int, util: float, best: FloatArray, best_lam: FloatArray, work: FloatArray,
+    middle_norm: bool = False,
 ) -> float:
     """Lawson-type reweighting from weights ``c`` (updated): keeps in ``best``/``best_lam``
-    the iterate with the lowest max utilisation below ``util``; returns that utilisation."""
+    the iterate with the lowest max utilisation below ``util``; returns that utilisation.
+    ``middle_norm``: see :func:`_normalise_weights`."""
     lam = work[0:3]
     lam[:] = 0.0
     gmat = work[3:12]
@@ -265,28 +267,45 @@ def _reweight(
                 best[j] = f[j]
             for j in range(3):
                 best_lam[j] = lam[j]
+        _normalise_weights(c, middle_norm)
+    return util
+
+
+@inline_kernel
+def _normalise_weights(c: FloatArray, middle_norm: bool) -> None:
+    """Bound the weight ratio (keeps the 3x3 system well conditioned).
+
+    Default: divide by the largest weight, floor at ``MIN_WEIGHT_RATIO``. ``middle_norm``
+    (``mc.allocation_weight_norm`` = 1, off by default): divide by the middle weight and clamp
+    to [MIN_WEIGHT_RATIO, 1/MIN_WEIGHT_RATIO]. Where no equal-utilisation point exists the
+    low wheel's weight grows without bound against the other two (Lawson: the inactive
+    point's weight in the residual goes to zero); divided by the largest, both active wheels'
+    weights reach the floor and are then equal, so their ratio, which sets how the force is
+    shared between them, is lost and the iteration sits on a fixed point above the min-max
+    (session 5, benchmarks/results/alloc_fix.md). Divided by the middle one, the active
+    wheels keep their ratio and only the low wheel's weight is capped."""
+    if middle_norm:
+        cmid = c[0] + c[1] + c[2] - max(c[0], max(c[1], c[2])) - min(c[0], min(c[1], c[2]))
+        for i in range(3):
+            c[i] = min(max(c[i] / cmid, MIN_WEIGHT_RATIO), 1.0 / MIN_WEIGHT_RATIO)
+    else:
         cmax = max(c[0], max(c[1], c[2]))
         for i in range(3):
-            # bounded weight ratio keeps the 3x3 system well conditioned
             c[i] = max(c[i] / cmax, MIN_WEIGHT_RATIO)
-    return util
 
 
 @kernel
 def _fixed_point_weights(fzs: FloatArray, wx: FloatArray, wy: FloatArray, nu: FloatArray,
-                         weights: FloatArray) -> None:
+                         weights: FloatArray, middle_norm: bool = False) -> None:
     """The reweighting's weights at the equal-utilisation point ``nu`` (its fixed point,
     c_i = Fz_i / |A_i^T nu|, scaled as :func:`_reweight` keeps them), so that a step on which
     the warm Newton fails restarts the reweighting from the present distribution, not from
     the weights of the last step that needed it."""
-    cmax = 0.0
     for i in range(3):
         a0 = nu[0] - wy[i] * nu[2]
         a1 = nu[1] + wx[i] * nu[2]
         weights[i] = fzs[i] / max(math.sqrt(a0 * a0 + a1 * a1), 1e-300)
-        cmax = max(cmax, weights[i])
-    for i in range(3):
-        weights[i] = max(weights[i] / cmax, MIN_WEIGHT_RATIO)
+    _normalise_weights(weights, middle_norm)
 
 
 @kernel
@@ -310,7 +329,7 @@ def _finish(b: FloatArray, fzs: FloatArray, wx: FloatArray, wy: FloatArray, f_ou
 def distribute_forces(
     fx: float, fy: float, mz: float, fz: FloatArray, wx: FloatArray, wy: FloatArray,
     iterations: int, mu_limit: float, f_out: FloatArray, weights: FloatArray,
-    work: FloatArray, nu_io: FloatArray | None = None,
+    work: FloatArray, nu_io: FloatArray | None = None, weight_norm: int = 0,
 ) -> float:
     """Distribute (fx, fy) [N] and mz [N m] over three wheels at (wx, wy) [m].
 
@@ -323,8 +342,11 @@ def distribute_forces(
     work : (DISTRIBUTE_WORK,) scratch
     nu_io : (3,) optional, the previous step's equal-utilisation multipliers (zeros: none):
         Newton starts from them and the reweighting is skipped when it converges
+    weight_norm : 0 (default) the reweighting weights divided by the largest, 1 by the middle
+        one (``mc.allocation_weight_norm``, off by default; see :func:`_normalise_weights`)
     Returns the demanded utilisation max_i |F_i|/Fz_i before the friction-limit cap.
     """
+    middle_norm = weight_norm == 1
     b = work[DW.B:DW.B + 3]
     b[0] = fx
     b[1] = fy
@@ -348,13 +370,13 @@ def distribute_forces(
         if _newton_nu(b, fzs, wx, wy, nu, f_out, work[DW.NEWTON:DW.FINISH]):
             for j in range(3):
                 nu_io[j] = nu[j]
-            _fixed_point_weights(fzs, wx, wy, nu, weights)
+            _fixed_point_weights(fzs, wx, wy, nu, weights, middle_norm)
             return _finish(b, fzs, wx, wy, f_out, mu_limit, work[DW.FINISH:DW.N])
     best = work[DW.BEST:DW.BEST + 6]
     best_lam = work[DW.BEST_LAM:DW.BEST_LAM + 3]
     best_lam[:] = 0.0
     util = _reweight(b, fzs, wx, wy, c, iterations + 1, np.inf, best, best_lam,
-                     work[DW.REWEIGHT:DW.NU])
+                     work[DW.REWEIGHT:DW.NU], middle_norm)
     for i in range(3):
         weights[i] = c[i]
     # Newton polish of the equal-utilisation point (KKT point of the min-max with all three
@@ -375,7 +397,7 @@ def distribute_forces(
         # one (the closed loop) keeps tracking it over the next steps instead.
         more = iterations + 1 if warm else FALLBACK_ITERATIONS
         util = _reweight(b, fzs, wx, wy, c, more, util, best, best_lam,
-                         work[DW.REWEIGHT:DW.NU])
+                         work[DW.REWEIGHT:DW.NU], middle_norm)
         for i in range(3):
             weights[i] = c[i]
         for j in range(6):

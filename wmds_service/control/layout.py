@@ -193,4 +193,5 @@ class C(IntEnum):
     REALIGN_RAD = 74  # rad, washout on: the PI integrators stop while the wheels re-align (0: off)
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
-    N = 77
+    ALLOC_WNORM = 77  # allocation weight normalisation: 0 by the largest, 1 by the middle
+    N = 78

@@ -365,7 +365,7 @@ def motion_control_step(
     util = distribute_forces(
         m * ax_cmd, m * ay_cmd, c[C.IZZ] * yaw_cmd, fz, c[C.WHEEL_X:C.WHEEL_X + 3],
         c[C.WHEEL_Y:C.WHEEL_Y + 3], int(c[C.ALLOC_IT]), c[C.MU_LIM], f, weights,
-        work[MW.ALLOC:MW.ALLOC + DISTRIBUTE_WORK], nu)
+        work[MW.ALLOC:MW.ALLOC + DISTRIBUTE_WORK], nu, int(c[C.ALLOC_WNORM]))
     for i in range(3):
         cs_new[CS.ALLOC_W + i] = weights[i]
         cs_new[CS.ALLOC_NU + i] = nu[i]

@@ -90,6 +90,7 @@ class MotionControl:
     low_speed_m_s: float = 2.0
     hold_force_n: float = 200.0
     allocation_iterations: int = 3
+    allocation_weight_norm: int = 0
     root_tolerance_rad: float = 1e-12
     root_finder: int = 0
     discrete_step_rad: float = 0.0005
@@ -255,6 +256,9 @@ def _validate(p: ControlParams) -> None:
         if getattr(getattr(p, sec), name) not in tuple(modes):
             raise ParameterError(key, "must be " + " or ".join(
                 f"{int(m)} ({m.name.lower().replace('_', ' ')})" for m in modes))
+    if p.mc.allocation_weight_norm not in (0, 1):
+        raise ParameterError("mc.allocation_weight_norm",
+                             "must be 0 (by the largest weight) or 1 (by the middle weight)")
     if p.mc.rolling_resistance_feedforward not in (0, 1):
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
     if p.observer.side_slip_measurement not in (0, 1):
@@ -382,6 +386,7 @@ def build_control_vector(
     c[C.V_STAND] = control.mc.standstill_speed_m_s
     c[C.F_HOLD] = control.mc.hold_force_n
     c[C.ALLOC_IT] = control.mc.allocation_iterations
+    c[C.ALLOC_WNORM] = control.mc.allocation_weight_norm
     c[C.ROOT_TOL] = control.mc.root_tolerance_rad
     c[C.ROOT_MODE] = control.mc.root_finder
     c[C.ROOT_STEP] = control.mc.discrete_step_rad
