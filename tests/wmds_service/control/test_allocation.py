@@ -278,3 +278,43 @@ def test_allocation_closed_loop_follows_converged_distribution_across_regimes() 
     # (it converges only linearly there): within 2 % of the demanded force
     assert worst_dev < 0.02 * 600.0
     assert worst_step < 0.02 * 600.0
+
+
+def _closed_loop_excess(weight_norm: int, n: int = 4000, every: int = 4) -> tuple[float, int]:
+    """The closed loop's state on the swept path with ``weight_norm``: the largest relative
+    excess of its max utilisation over the SLSQP min-max on the steps without an equal point
+    (the warm fallback; every ``every``-th of them), and how many such steps were compared."""
+    fx, fy, mz = _swept_demands(n)
+    weights = np.zeros(3)
+    nu = np.zeros(3)
+    work = np.empty(DISTRIBUTE_WORK)
+    f = np.empty(6)
+    worst = 0.0
+    fallback = compared = 0
+    for k in range(n):
+        fz = _newton_loads_numpy(fx[k] / MASS_KG, fy[k] / MASS_KG)
+        distribute_forces(fx[k], fy[k], mz[k], fz, WX, WY, 3, NO_CAP, f, weights, work, nu,
+                          weight_norm)
+        if np.all(nu == 0.0):  # no equal point: the reweighting's iterate was kept
+            fallback += 1
+            if fallback % every == 0:
+                t = _minmax_slsqp(fx[k], fy[k], mz[k], fz)
+                worst = max(worst, float(_utilisation(f.reshape(3, 2), fz).max()) / t - 1.0)
+                compared += 1
+    return worst, compared
+
+
+def test_allocation_middle_weight_norm_tracks_the_min_max_without_equal_point() -> None:
+    """Session 5 diagnosis: where no equal point exists the low wheel's weight grows without
+    bound; divided by the largest (the default) both active wheels' weights end at the
+    MIN_WEIGHT_RATIO floor, equal, and the warm reweighting sits on that fixed point above
+    the min-max. ``weight_norm=1`` (divided by the middle weight) keeps their ratio: the
+    closed loop then stays on the min-max (SLSQP) on those steps."""
+    worst_default, compared = _closed_loop_excess(0)
+    worst_middle, compared_middle = _closed_loop_excess(1)
+    print(f"swept path, steps without equal point: excess over SLSQP default "
+          f"{100 * worst_default:.2f} %, middle-weight norm {100 * worst_middle:.4f} % "
+          f"({compared}, {compared_middle} steps)")
+    assert compared >= 50 and compared_middle >= 50
+    assert worst_middle < 1e-4
+    assert worst_default > 0.01  # the defect the switch removes (it is off by default)
