@@ -318,3 +318,19 @@ def test_allocation_middle_weight_norm_tracks_the_min_max_without_equal_point() 
     assert compared >= 50 and compared_middle >= 50
     assert worst_middle < 1e-4
     assert worst_default > 0.01  # the defect the switch removes (it is off by default)
+
+
+def test_allocation_weight_norm_off_by_default_and_checked() -> None:
+    from plant.params import ParameterError
+    from wmds_service.control.layout import C
+    from wmds_service.control.params import load_control_params
+
+    control = load_control_params()
+    assert control.mc.allocation_weight_norm == 0
+    c = build_control_vector(control, PlantParams(), SETUPS["dynCLC"], full_scale=False)
+    assert c[C.ALLOC_WNORM] == 0.0
+    on = load_control_params(overrides={"mc.allocation_weight_norm": 1})
+    c_on = build_control_vector(on, PlantParams(), SETUPS["dynCLC"], full_scale=False)
+    assert c_on[C.ALLOC_WNORM] == 1.0
+    with pytest.raises(ParameterError, match="mc.allocation_weight_norm"):
+        load_control_params(overrides={"mc.allocation_weight_norm": 2})
