@@ -198,32 +198,39 @@ def _load_module(directory: Path, manifest: Mapping[str, Any]) -> Any:
     return module
 
 
+NOT_BUILT = "not built"
+
+
+def current_manifest(cache_base: Path) -> tuple[Path, dict[str, Any], str | None]:
+    """The module's directory, its manifest, and why it does not fit this process
+    (:data:`NOT_BUILT`, or :func:`check_manifest`'s reason; None: built and current)."""
+    directory = aot_dir(cache_base)
+    try:
+        manifest = json.loads((directory / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return directory, {}, NOT_BUILT
+    return directory, manifest, check_manifest(manifest, source_root())
+
+
 def load(cache_base: Path) -> _State:
     """The process's AOT state, read once: the tables of a fitting module, or why none."""
     global _state
     if _state is not None:
         return _state
     state = _State(misses=[])
-    directory = aot_dir(cache_base)
-    try:
-        manifest = json.loads((directory / MANIFEST).read_text())
-    except (OSError, ValueError):
-        state.reason = "not built (wmds build-kernels)"
+    directory, manifest, why = current_manifest(cache_base)
+    if why is not None:
+        state.reason = (f"{why} (wmds build-kernels)" if why == NOT_BUILT
+                        else f"stale: {why} (wmds build-kernels)")
     else:
-        why = check_manifest(manifest, source_root())
-        if why is not None:
-            state.reason = f"stale: {why} (wmds build-kernels)"
+        try:
+            module = _load_module(directory, manifest)
+        except (ImportError, OSError) as exc:
+            state.reason = f"cannot load: {exc}"
         else:
-            try:
-                module = _load_module(directory, manifest)
-            except (ImportError, OSError) as exc:
-                state.reason = f"cannot load: {exc}"
-            else:
-                tables: dict[str, Table] = {}
-                for name, entries in manifest["kernels"].items():
-                    tables[name] = {tuple(codes): getattr(module, symbol)
-                                    for codes, symbol in entries}
-                state.tables = tables
+            state.tables = {name: {tuple(codes): getattr(module, symbol)
+                                   for codes, symbol in entries}
+                            for name, entries in manifest["kernels"].items()}
     state.jit = state.tables is None
     _state = state
     return state
@@ -314,7 +321,9 @@ def why_not_buildable() -> str | None:
     (``WMDS_NO_JIT=1``), or no C compiler for ``numba.pycc``'s C part."""
     import shutil
 
-    if os.environ.get("WMDS_NO_JIT", "0") in ("1", "true", "yes"):
+    from plant._jit import JIT_ENABLED  # at call time: _jit imports this module
+
+    if not JIT_ENABLED:
         return "WMDS_NO_JIT=1: the kernels are not compiled"
     if not any(shutil.which(c) for c in (os.environ.get("CC", "cc"), "cc", "gcc", "clang")):
         return "no C compiler (cc, gcc or clang; or $CC): numba.pycc needs one"

@@ -45,12 +45,8 @@ def source_files() -> list[Path]:
 
 def module_state() -> tuple[Path, str | None]:
     """The module's directory and why it is not usable here (None: built and current)."""
-    directory = _aot.aot_dir(_jit.cache_base_dir())
-    try:
-        manifest = json.loads((directory / _aot.MANIFEST).read_text())
-    except (OSError, ValueError):
-        return directory, "not built"
-    return directory, _aot.check_manifest(manifest, _aot.source_root())
+    directory, _, why = _aot.current_manifest(_jit.cache_base_dir())
+    return directory, why
 
 
 def _build_here() -> dict[str, Any]:
