@@ -29,12 +29,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from urban_jerk import planar_jerk  # noqa: E402
+from urban_jerk import parsed_set, planar_jerk  # noqa: E402
 
-from wmds_service.cli.command import parse_set  # noqa: E402
 from wmds_service.control.layout import D  # noqa: E402
 from wmds_service.control.params import SETUPS  # noqa: E402
-from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.runner import prepare_job, run_job  # noqa: E402
 from wmds_service.studies.compare_cueing import default_scenarios  # noqa: E402
 
@@ -65,10 +63,7 @@ def traffic_arguments(description: str,
     a = ap.parse_args(argv)
     if a.setup not in SETUPS:
         ap.error(f"--setup {a.setup!r}: choose one of {', '.join(SETUPS)}")
-    try:
-        params: dict[str, Any] = {"workspace.limit_m": 10.0, **parse_set(a.set)}
-    except InputError as exc:
-        ap.error(str(exc))
+    params: dict[str, Any] = {"workspace.limit_m": 10.0, **parsed_set(ap, a.set)}
     return a.setup, params, a.scenarios.split(",") if a.scenarios else default_scenarios()
 
 

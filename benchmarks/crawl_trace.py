@@ -34,12 +34,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from urban_jerk import perturbed_params, planar_jerk  # noqa: E402
+from urban_jerk import parsed_set, perturbed_params, planar_jerk  # noqa: E402
 
 from plant.layout import X  # noqa: E402
-from wmds_service.cli.command import parse_set  # noqa: E402
 from wmds_service.control.layout import D  # noqa: E402
-from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.runner import prepare_job, run_job  # noqa: E402
 
 JUMP_RAD = 0.05  # a steer-target step [rad per control step] counted as a jump
@@ -169,10 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--diverge", action="store_true",
                     help="the perturbed runs against the defaults")
     a = ap.parse_args(argv)
-    try:
-        params = parse_set(a.set)
-    except InputError as exc:
-        ap.error(str(exc))
+    params = parsed_set(ap, a.set)
     if a.diverge:
         diverge(a.scenario, a.setup, params)
         return 0

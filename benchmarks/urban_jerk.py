@@ -145,6 +145,15 @@ def print_resolve(rows: list[dict[str, Any]]) -> None:
               f"{fb:7.1f}/{fa:7.1f} {'yes' if r['ok'] else 'NO'}", flush=True)
 
 
+def parsed_set(ap: argparse.ArgumentParser, items: list[str]) -> dict[str, Any]:
+    """``--set`` items parsed with the CLI's ``parse_set``; a bad item is an argparse error
+    naming it (the benchmarks' common handling)."""
+    try:
+        return parse_set(items)
+    except InputError as exc:
+        ap.error(str(exc))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--setup", default="dynCLC")
@@ -156,10 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--perturb", action="store_true",
                     help="the resolve check with PERTURB_KEYS moved by -1 %% and +1 %% each")
     a = ap.parse_args(argv)
-    try:
-        params = parse_set(a.set)
-    except InputError as exc:
-        ap.error(str(exc))
+    params = parsed_set(ap, a.set)
     names = a.scenarios.split(",") if a.scenarios else traffic_scenarios()
     if a.perturb:
         rob = [robustness(n, a.setup, params, measure(n, a.setup, BEFORE_PARAMS)) for n in names]
