@@ -321,9 +321,8 @@ def why_not_buildable() -> str | None:
     (``WMDS_NO_JIT=1``), or no C compiler for ``numba.pycc``'s C part."""
     import shutil
 
-    from plant._jit import JIT_ENABLED  # at call time: _jit imports this module
-
-    if not JIT_ENABLED:
+    # the variable as plant._jit reads it (this module must not import _jit: _jit imports it)
+    if os.environ.get("WMDS_NO_JIT", "0") in ("1", "true", "yes"):
         return "WMDS_NO_JIT=1: the kernels are not compiled"
     if not any(shutil.which(c) for c in (os.environ.get("CC", "cc"), "cc", "gcc", "clang")):
         return "no C compiler (cc, gcc or clang; or $CC): numba.pycc needs one"
