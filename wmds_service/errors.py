@@ -26,3 +26,10 @@ class InputError(ValueError):
         if self.choices:
             text += f" (valid: {', '.join(self.choices)})"
         super().__init__(text)
+
+
+class ScenarioError(ValueError):
+    """A scenario could not be found or built (message names the scenario and the cause).
+
+    Defined here, not in :mod:`wmds_service.scenarios.base` (which re-exports it), so the
+    command line can catch it without importing the scenario stack."""

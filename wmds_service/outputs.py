@@ -38,7 +38,7 @@ def json_safe(value: Any) -> Any:
 
 def write_metrics(metrics: dict[str, Any], out_dir: Path) -> Path:
     path = out_dir / "metrics.json"
-    with atomic_write(path) as fh:
+    with atomic_write(path, durable=False) as fh:  # an artifact: see atomic_write
         json.dump(json_safe(metrics), fh, indent=2, allow_nan=False)
         fh.write("\n")
     return path
@@ -134,7 +134,7 @@ def write_mcap(result: SimulationResult, out_dir: Path) -> Path:
     topics = mcap_topics(cols)
     columns = [v for fields in cols.values() for v in fields.values()]
     t_ns = np.round(result.t_s * 1e9).astype(np.int64)
-    with atomic_write(path, "wb") as fh:
+    with atomic_write(path, "wb", durable=False) as fh:
         write_json_mcap(fh, topics, columns, result.t_s[:result.n_steps], t_ns[:result.n_steps],
                         rows_per_chunk=MCAP_CHUNK_ROWS)
     return path

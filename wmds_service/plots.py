@@ -11,7 +11,9 @@ on two cores the plots then cost the run little wall time (``wmds run``).
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
+import threading
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,17 +120,14 @@ def _pyplot() -> Any:
     return plt
 
 
-def draw_plots(data: PlotData, out_dir: Path) -> list[Path]:
-    """``error_cdf.png``, ``timeseries.png``, ``workspace.png``, ``perception.png``.
+_LABELS = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
 
-    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
-    before the figure is drawn: a third of the plotting time)."""
-    plt = _pyplot()
-    labels = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
-    pairs = tuple(zip(data.reference, data.simulated, labels, strict=True))
-    paths = []
+
+def _error_cdf_plot(plt: Any, data: PlotData, path: Path) -> Path:
+    """The CDF of |reference - simulated| per axis (paper Fig. 11/12)."""
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    for a, (r, s, (name, unit)) in zip(axes, pairs, strict=True):
+    for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
+                                     strict=True):
         e = np.sort(np.abs(r - s))
         a.plot(e, np.linspace(0, 100, e.shape[0]))
         a.set_xlabel(f"|Δ{name}| [{unit}]")
@@ -136,9 +135,14 @@ def draw_plots(data: PlotData, out_dir: Path) -> list[Path]:
         a.grid(True)
     fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
-    paths.append(_save(plt, fig, out_dir / "error_cdf.png"))
+    return _save(plt, fig, path)
+
+
+def _timeseries_plot(plt: Any, data: PlotData, path: Path) -> Path:
+    """Reference vs simulated per axis over time (paper Fig. 9/10)."""
     fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-    for a, (r, s, (name, unit)) in zip(axes, pairs, strict=True):
+    for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
+                                     strict=True):
         a.plot(data.t_s, r, label="reference")
         a.plot(data.t_s, s, label="simulated", alpha=0.8)
         a.set_ylabel(f"{name} [{unit}]")
@@ -147,7 +151,11 @@ def draw_plots(data: PlotData, out_dir: Path) -> list[Path]:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(data.title)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
-    paths.append(_save(plt, fig, out_dir / "timeseries.png"))
+    return _save(plt, fig, path)
+
+
+def _workspace_plot(plt: Any, data: PlotData, path: Path) -> Path:
+    """The WMDS CG's path on the hall floor."""
     fig, a = plt.subplots(figsize=(5.5, 5.5))
     a.plot(data.path_x, data.path_y, label="WMDS CG")
     a.plot(data.path_x[0], data.path_y[0], "ko", label="start")
@@ -158,9 +166,19 @@ def draw_plots(data: PlotData, out_dir: Path) -> list[Path]:
     a.legend()
     a.set_title(f"hall floor: {data.title}")
     fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
-    paths.append(_save(plt, fig, out_dir / "workspace.png"))
-    paths.append(_perception_plot(plt, data, out_dir / "perception.png"))
-    return paths
+    return _save(plt, fig, path)
+
+
+def draw_plots(data: PlotData, out_dir: Path,
+               names: tuple[str, ...] | None = None) -> list[Path]:
+    """``error_cdf.png``, ``timeseries.png``, ``workspace.png``, ``perception.png`` (or the
+    ``names`` of :data:`PLOTS` only), in that order.
+
+    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
+    before the figure is drawn: a third of the plotting time)."""
+    plt = _pyplot()
+    return [draw(plt, data, out_dir / name) for name, draw in PLOTS.items()
+            if names is None or name in names]
 
 
 def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
@@ -187,10 +205,22 @@ def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
     return _save(plt, fig, path)
 
 
+# every plot of a run, by file name, in the order draw_plots draws them
+PLOTS = {
+    "error_cdf.png": _error_cdf_plot,
+    "timeseries.png": _timeseries_plot,
+    "workspace.png": _workspace_plot,
+    "perception.png": _perception_plot,
+}
+# the plots a :class:`PlotProcess` hands to the process it forks once the data is there
+# (about half of the drawing's CPU: perception.png's five axes are the largest share)
+FORKED_PLOTS = ("perception.png",)
+
+
 def _save(plt: Any, fig: Any, path: Path) -> Path:
     from wmds_service.files import atomic_write
 
-    with atomic_write(path, "wb") as fh:
+    with atomic_write(path, "wb", durable=False) as fh:
         fig.savefig(fh, format="png", dpi=DPI)
     plt.close(fig)
     return path
@@ -218,11 +248,41 @@ def _plot_server(conn: Any) -> None:
         return
     data, out_dir = pickle.loads(head, buffers=buffers)
     try:
-        paths = draw_plots(data, Path(out_dir))
+        paths = _draw_in_two(data, Path(out_dir))
     except Exception:  # noqa: BLE001  (reported to the parent, which raises it)
         conn.send(("error", traceback.format_exc()))
         return
     conn.send(("ok", [str(p) for p in paths]))
+
+
+def _draw_in_two(data: PlotData, out_dir: Path) -> list[Path]:
+    """Every plot, :data:`FORKED_PLOTS` in a process forked now and the rest in this one,
+    at the same time: while the parent writes the MCAP, the three share the two cores
+    instead of the plots waiting for one. An error in the forked one is raised here with
+    its traceback."""
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the forked process: draw, report a failure down the pipe, leave at once
+        os.close(read_fd)
+        code = 1
+        try:
+            draw_plots(data, out_dir, FORKED_PLOTS)
+            code = 0
+        except BaseException:  # noqa: BLE001  (its traceback goes to the drawing process)
+            os.write(write_fd, traceback.format_exc().encode())
+        finally:
+            os._exit(code)
+    os.close(write_fd)
+    try:
+        draw_plots(data, out_dir, tuple(name for name in PLOTS if name not in FORKED_PLOTS))
+    finally:
+        with os.fdopen(read_fd, "rb") as fh:
+            failure = fh.read().decode(errors="replace")
+        _, status = os.waitpid(pid, 0)
+    if failure or status != 0:
+        raise PlotError(f"drawing {', '.join(FORKED_PLOTS)} failed (wait status {status})"
+                        f"{':' + chr(10) + failure if failure else ''}")
+    return [out_dir / name for name in PLOTS]
 
 
 class PlotProcess:
@@ -242,25 +302,40 @@ class PlotProcess:
                                  name="wmds-plots")
         self._proc.start()
         child.close()
+        self._sender: threading.Thread | None = None
+        self._send_failed = False
 
     def submit(self, data: PlotData, out_dir: Path) -> None:
-        """Send the data to draw into ``out_dir`` (a child that is gone: :class:`PlotError`).
+        """Send the data to draw into ``out_dir`` and return at once.
 
         Pickle protocol 5 with the arrays out of band: each array goes down the pipe from its
-        own memory, no pickled copy of the data is made (the run's peak RSS)."""
+        own memory, no pickled copy of the data is made (the run's peak RSS). A thread sends
+        them: the pipe holds 64 KB, so the parent would otherwise wait until the child has
+        imported matplotlib and reads (0.1-0.25 s of ``wmds run``). A child that is gone is
+        a :class:`PlotError` from :meth:`result`."""
         buffers: list[pickle.PickleBuffer] = []
         head = pickle.dumps((data, str(out_dir)), protocol=5, buffer_callback=buffers.append)
-        try:
-            self._conn.send((head, len(buffers)))
-            for buf in buffers:
-                self._conn.send_bytes(buf.raw())
-        except OSError:  # a broken pipe: the child died before the data came
-            self._proc.join()
-            raise PlotError(f"the plot process ended before drawing (exit code "
-                            f"{self._proc.exitcode})") from None
+
+        def send() -> None:
+            try:
+                self._conn.send((head, len(buffers)))
+                for buf in buffers:
+                    self._conn.send_bytes(buf.raw())
+            except OSError:  # a broken pipe: the child died before the data came
+                self._send_failed = True
+
+        self._sender = threading.Thread(target=send, name="wmds-plot-data", daemon=True)
+        self._sender.start()
 
     def result(self) -> list[Path]:
         """Wait for the plots; their paths."""
+        if self._sender is not None:
+            self._sender.join()
+            if self._send_failed:
+                self._conn.close()
+                self._proc.join()
+                raise PlotError(f"the plot process ended before drawing (exit code "
+                                f"{self._proc.exitcode})")
         try:
             status, value = self._conn.recv()
         except EOFError:
@@ -276,6 +351,8 @@ class PlotProcess:
 
     def close(self) -> None:
         """End the child without plots (nothing was submitted, or the run failed)."""
+        if self._sender is not None:
+            self._sender.join()
         self._conn.close()
         self._proc.join(timeout=5)
         if self._proc.is_alive():

@@ -70,3 +70,17 @@ def test_a_killed_child_is_an_error_naming_its_exit(result: SimulationResult,
     with pytest.raises(PlotError, match=f"exit code {-signal.SIGKILL}"):
         plotter.submit(plot_data(result), tmp_path)
         plotter.result()
+
+
+def test_an_error_in_the_forked_plot_names_it_with_its_traceback(
+        result: SimulationResult, tmp_path: Path) -> None:
+    """perception.png is drawn in a process the plot process forks (FORKED_PLOTS): its
+    failure reaches the parent with that process's traceback; the other plots are drawn."""
+    data = plot_data(result)
+    bad = dataclasses.replace(data.perception[0], simulator=data.perception[0].simulator[:-1])
+    plotter = PlotProcess()
+    plotter.submit(dataclasses.replace(data, perception=(bad, *data.perception[1:])), tmp_path)
+    with pytest.raises(PlotError, match=r"(?s)drawing perception.png failed.*ValueError"):
+        plotter.result()
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "error_cdf.png", "timeseries.png", "workspace.png"]

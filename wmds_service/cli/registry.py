@@ -23,8 +23,7 @@ from wmds_service.cli import (
     tune,
 )
 from wmds_service.cli.command import Command
-from wmds_service.errors import InputError
-from wmds_service.scenarios.base import ScenarioError
+from wmds_service.errors import InputError, ScenarioError
 
 # in the order of ``wmds --help``
 COMMANDS: tuple[Command, ...] = (
@@ -45,7 +44,8 @@ COMMANDS: tuple[Command, ...] = (
 )
 
 
-def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentParser:
+def build_parser(commands: Sequence[Command] = COMMANDS,
+                 only: str | None = None) -> argparse.ArgumentParser:
     """The ``wmds`` parser with one subparser per command.
 
     Parameters
@@ -53,6 +53,11 @@ def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentPar
     commands : sequence of Command
         The commands, in the order of ``wmds --help`` (``api.cli`` passes these plus
         ``serve``).
+    only : str, optional
+        Add the arguments of this command only; the others get their name and help (what
+        ``wmds --help`` and the "invalid choice" error show). Some commands import their
+        packages to declare their arguments (``regress``: 0.1 s); ``wmds run`` forks its
+        plot process only after parsing.
 
     Returns
     -------
@@ -72,7 +77,8 @@ def build_parser(commands: Sequence[Command] = COMMANDS) -> argparse.ArgumentPar
             raise ValueError(f"two wmds commands are named '{command.name}'")
         seen.add(command.name)
         p = sub.add_parser(command.name, help=command.help, description=command.description)
-        command.add_arguments(p)
+        if only is None or only == command.name:
+            command.add_arguments(p)
         p.set_defaults(func=command.run)
     return parser
 
@@ -94,4 +100,7 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None)
 def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = COMMANDS) -> int:
     """Run ``wmds`` with ``commands`` (default: those of this layer, without ``serve``; the
     ``wmds`` console script is ``api.cli:main``)."""
-    return dispatch(build_parser(commands), argv)
+    args = list(sys.argv[1:] if argv is None else argv)
+    chosen = args[0] if args else None  # the command comes first: `wmds run ...`
+    names = {c.name for c in commands}
+    return dispatch(build_parser(commands, only=chosen if chosen in names else None), args)

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from wmds_service.errors import ScenarioError
 from wmds_service.processes.launcher import ChildFailed, run_target
 from wmds_service.reference import ReferenceMotion
 
@@ -38,10 +39,6 @@ class ScenarioInfo:
     description: str
     duration_s: float
     cueing_on_by_default: bool
-
-
-class ScenarioError(ValueError):
-    """A scenario could not be found or built (message names the scenario and the cause)."""
 
 
 class ScenarioSource(Protocol):

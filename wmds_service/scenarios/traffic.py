@@ -30,7 +30,6 @@ import hashlib
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +64,8 @@ def default_cache_dir() -> Path:
 
 
 def _cache_key(simulator: TrafficSimulator, name: str, dt_s: float, seed: int) -> str:
+    from importlib.metadata import version  # 25 ms of imports: only when a cache is keyed
+
     h = hashlib.sha256()
     for part in (_CACHE_FORMAT, name, str(int(seed)), float(dt_s).hex(),
                  version("numpy"), version("scipy")):

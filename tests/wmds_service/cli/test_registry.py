@@ -77,3 +77,28 @@ def test_broken_command_module_import_raises(module: str) -> None:
     assert "ModuleNotFoundError" in proc.stderr
     assert f"wmds_service.cli.{module}" in proc.stderr
     assert "usage: wmds" not in proc.stdout
+
+
+def _refusing_arguments(parser: object) -> None:
+    raise AssertionError("the arguments of a command that was not chosen were built")
+
+
+def test_only_the_chosen_commands_arguments_are_built() -> None:
+    """``wmds run ...`` does not build (import) the other commands' arguments; the chosen
+    one gets all of its own, and ``wmds --help`` still builds every command."""
+    ran: list[str] = []
+
+    def add_flag(parser: object) -> None:
+        parser.add_argument("--flag", type=int, required=True)  # type: ignore[attr-defined]
+
+    cheap = Command(name="cheap", help="a command", add_arguments=add_flag,
+                    run=lambda args: ran.append(f"cheap {args.flag}") or 0)
+    costly = Command(name="costly", help="another", add_arguments=_refusing_arguments,
+                     run=lambda args: 0)
+    assert main(["cheap", "--flag", "3"], (cheap, costly)) == 0
+    assert ran == ["cheap 3"]
+    with pytest.raises(SystemExit) as exit_:
+        main(["cheap"], (cheap, costly))  # its own argument is required and checked
+    assert exit_.value.code == 2
+    with pytest.raises(AssertionError, match="not chosen"):
+        main(["--help"], (cheap, costly))
