@@ -15,6 +15,7 @@ import os
 import pickle
 import threading
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -111,21 +112,30 @@ def write_plots(result: SimulationResult, out_dir: Path) -> list[Path]:
     return draw_plots(plot_data(result), out_dir)
 
 
-def _pyplot() -> Any:
-    import matplotlib
+Subplots = Callable[..., tuple[Any, Any]]
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    return plt
+def _subplots() -> Subplots:
+    """``subplots(*grid, figsize=..., **kw) -> (figure, axes)`` on matplotlib's object API
+    with the Agg canvas. Not pyplot: its import and figure manager cost ~0.07 s, and no
+    figure is shown."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    def subplots(*grid: int, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        return fig, fig.subplots(*grid, **kw)
+
+    return subplots
 
 
 _LABELS = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
 
 
-def _error_cdf_plot(plt: Any, data: PlotData, path: Path) -> Path:
+def _error_cdf_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
     """The CDF of |reference - simulated| per axis (paper Fig. 11/12)."""
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = subplots(1, 3, figsize=(12, 3.6))
     for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
                                      strict=True):
         e = np.sort(np.abs(r - s))
@@ -135,12 +145,12 @@ def _error_cdf_plot(plt: Any, data: PlotData, path: Path) -> Path:
         a.grid(True)
     fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
-    return _save(plt, fig, path)
+    return _save(fig, path)
 
 
-def _timeseries_plot(plt: Any, data: PlotData, path: Path) -> Path:
+def _timeseries_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
     """Reference vs simulated per axis over time (paper Fig. 9/10)."""
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(10, 7), sharex=True)
     for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
                                      strict=True):
         a.plot(data.t_s, r, label="reference")
@@ -151,12 +161,12 @@ def _timeseries_plot(plt: Any, data: PlotData, path: Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(data.title)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
-    return _save(plt, fig, path)
+    return _save(fig, path)
 
 
-def _workspace_plot(plt: Any, data: PlotData, path: Path) -> Path:
+def _workspace_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
     """The WMDS CG's path on the hall floor."""
-    fig, a = plt.subplots(figsize=(5.5, 5.5))
+    fig, a = subplots(figsize=(5.5, 5.5))
     a.plot(data.path_x, data.path_y, label="WMDS CG")
     a.plot(data.path_x[0], data.path_y[0], "ko", label="start")
     a.set_aspect("equal", adjustable="datalim")
@@ -166,7 +176,7 @@ def _workspace_plot(plt: Any, data: PlotData, path: Path) -> Path:
     a.legend()
     a.set_title(f"hall floor: {data.title}")
     fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
-    return _save(plt, fig, path)
+    return _save(fig, path)
 
 
 def draw_plots(data: PlotData, out_dir: Path,
@@ -176,16 +186,16 @@ def draw_plots(data: PlotData, out_dir: Path,
 
     Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
     before the figure is drawn: a third of the plotting time)."""
-    plt = _pyplot()
-    return [draw(plt, data, out_dir / name) for name, draw in PLOTS.items()
+    subplots = _subplots()
+    return [draw(subplots, data, out_dir / name) for name, draw in PLOTS.items()
             if names is None or name in names]
 
 
-def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
+def _perception_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
     """Perceived vehicle vs perceived simulator per channel (``perception.py``), the
     detection threshold as a band and the false cues shaded."""
     t = data.perception_t_s
-    fig, axes = plt.subplots(len(data.perception), 1, figsize=(10, 10), sharex=True)
+    fig, axes = subplots(len(data.perception), 1, figsize=(10, 10), sharex=True)
     for a, tr in zip(axes, data.perception, strict=True):
         th = tr.threshold
         a.axhspan(-th, th, color="0.85", label="below threshold")
@@ -202,7 +212,7 @@ def _perception_plot(plt: Any, data: PlotData, path: Path) -> Path:
     fig.suptitle(f"{data.title}: perceived motion "
                  "(otoliths fx, fy; canals roll, pitch, yaw rate)")
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
-    return _save(plt, fig, path)
+    return _save(fig, path)
 
 
 # every plot of a run, by file name, in the order draw_plots draws them
@@ -217,12 +227,11 @@ PLOTS = {
 FORKED_PLOTS = ("perception.png",)
 
 
-def _save(plt: Any, fig: Any, path: Path) -> Path:
+def _save(fig: Any, path: Path) -> Path:
     from wmds_service.files import atomic_write
 
     with atomic_write(path, "wb", durable=False) as fh:
         fig.savefig(fh, format="png", dpi=DPI)
-    plt.close(fig)
     return path
 
 
@@ -236,11 +245,9 @@ def _plot_server(conn: Any) -> None:
     ``("error", traceback)``. End of file (the parent gone or done without plots) ends it."""
     import io
 
-    plt = _pyplot()
-    fig, a = plt.subplots(figsize=(1, 1))
+    fig, a = _subplots()(figsize=(1, 1))
     a.set_xlabel("x")
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
-    plt.close(fig)
     try:
         head, n_buffers = conn.recv()
         buffers = [conn.recv_bytes() for _ in range(n_buffers)]
