@@ -222,9 +222,10 @@ PLOTS = {
     "workspace.png": _workspace_plot,
     "perception.png": _perception_plot,
 }
-# the plots a :class:`PlotProcess` hands to the process it forks once the data is there
-# (about half of the drawing's CPU: perception.png's five axes are the largest share)
-FORKED_PLOTS = ("perception.png",)
+# the plots a :class:`PlotProcess` hands to the process it forks once the data is there:
+# about half of the drawing's CPU (horizontal8 60 s: error_cdf 0.22 s, timeseries 0.20,
+# workspace 0.09, perception 0.29)
+FORKED_PLOTS = ("workspace.png", "perception.png")
 
 
 def _save(fig: Any, path: Path) -> Path:

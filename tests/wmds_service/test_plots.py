@@ -80,7 +80,8 @@ def test_an_error_in_the_forked_plot_names_it_with_its_traceback(
     bad = dataclasses.replace(data.perception[0], simulator=data.perception[0].simulator[:-1])
     plotter = PlotProcess()
     plotter.submit(dataclasses.replace(data, perception=(bad, *data.perception[1:])), tmp_path)
-    with pytest.raises(PlotError, match=r"(?s)drawing perception.png failed.*ValueError"):
+    with pytest.raises(PlotError,
+                       match=r"(?s)drawing workspace.png, perception.png failed.*ValueError"):
         plotter.result()
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [
         "error_cdf.png", "timeseries.png", "workspace.png"]
