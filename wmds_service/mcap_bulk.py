@@ -45,6 +45,7 @@ HEADER_BYTES = 31  # opcode u8, length u64, channel u16, sequence u32, log u64, 
 MESSAGE_OPCODE = 0x05
 MESSAGE_INDEX_OPCODE = 0x07
 FLAG_OK, FLAG_REDO, FLAG_NULL = 0, 1, 2
+LOG10_2 = 0.30102999566398120  # log10(2)
 POW10 = np.array([float(f"1e{k}") for k in range(309)])  # correctly rounded 10^k
 
 
@@ -71,13 +72,15 @@ def decimal_digits(values: np.ndarray, pow10: np.ndarray, digits: np.ndarray,
             digits[i] = 0
             exponents[i] = 0
             continue
-        e = int(math.floor(math.log10(a)))
+        # floor(log10(a)) or one less, from the binary exponent (a = m 2^e2, m in [0.5, 1))
+        # instead of log10 (a third of this kernel's time); the loop corrects it
+        e = int(math.floor((math.frexp(a)[1] - 1) * LOG10_2))
         if e < EXP_MIN or e > EXP_MAX:
             flags[i] = FLAG_REDO
             redo += 1
             continue
         y = 0.0
-        for _ in range(2):  # a second pass when log10 put the exponent one too high
+        for _ in range(3):  # |y| brought into [10^8, 10^9): at most one step either way
             k = DIGITS - 1 - e
             if 0 <= k <= 22:
                 y = a * pow10[k]
@@ -87,13 +90,15 @@ def decimal_digits(values: np.ndarray, pow10: np.ndarray, digits: np.ndarray,
                 y = (a * pow10[22]) * pow10[k - 22]
             else:
                 y = (a / pow10[22]) / pow10[-k - 22]
-            if y < 99999999.5:
+            if y >= 999999999.5:
+                e += 1
+            elif y < 99999999.5:
                 e -= 1
             else:
                 break
         fl = math.floor(y)
         frac = y - fl
-        if abs(frac - 0.5) < TIE_WINDOW or y < 99999999.5:
+        if abs(frac - 0.5) < TIE_WINDOW or y < 99999999.5 or y >= 999999999.5:
             flags[i] = FLAG_REDO
             redo += 1
             continue
