@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import asyncio
 import hashlib
-import importlib.util
 import io
 import json
 import os
@@ -24,15 +23,10 @@ import websockets
 
 pytest.importorskip("distributed")
 
+import dask_cluster  # noqa: E402  (tests/support, on pytest's pythonpath)
 from mcap.reader import make_reader  # noqa: E402
 
 pytestmark = pytest.mark.timeout(600)
-
-_spec = importlib.util.spec_from_file_location(
-    "wmds_test_dask_cluster", Path(__file__).resolve().parents[1] / "dask_cluster.py")
-assert _spec is not None and _spec.loader is not None
-dask_cluster = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(dask_cluster)
 
 SHORT = {"scenario": "horizontal8", "setup": "dynCLC", "duration_s": 2.0}
 

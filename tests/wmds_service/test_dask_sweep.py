@@ -4,7 +4,6 @@ here): the rows equal the local pool's exactly, files come back to the submittin
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -16,6 +15,8 @@ import pytest
 
 pytest.importorskip("distributed")
 
+import dask_cluster  # noqa: E402  (tests/support, on pytest's pythonpath)
+
 from wmds_service.errors import InputError  # noqa: E402
 from wmds_service.scaleout.cluster import parse_scheduler  # noqa: E402
 from wmds_service.scaleout.sweep import run_sweep_on_dask  # noqa: E402
@@ -23,11 +24,6 @@ from wmds_service.studies.sweep import expand_grid, run_sweep  # noqa: E402
 
 pytestmark = pytest.mark.timeout(600)
 
-_spec = importlib.util.spec_from_file_location(
-    "wmds_test_dask_cluster", Path(__file__).resolve().parents[1] / "dask_cluster.py")
-assert _spec is not None and _spec.loader is not None
-dask_cluster = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(dask_cluster)
 ROOT = dask_cluster.ROOT
 
 
