@@ -56,6 +56,9 @@ MAX_UNZIPPED_BYTES = 512 * 1024 * 1024
 #: Extensions of the SUMO inputs a scenario zip may hold (all XML).
 SUMO_SUFFIXES = (".sumocfg", ".netccfg", ".xml")
 KINDS = {".csv": "trajectory", ".mcap": "trajectory", ".zip": "sumo", ".tir": "tire"}
+# what each kind is, in the error of a job that names an upload of another kind
+KIND_NAMES = {"trajectory": "a trajectory (CSV or MCAP)", "sumo": "a SUMO scenario zip",
+              "tire": "a .tir file"}
 _SCHEMA_ATTRS = ("}noNamespaceSchemaLocation", "}schemaLocation")
 _SUMO_XSD = ("http://sumo.dlr.de/xsd/", "https://sumo.dlr.de/xsd/")
 _ID = re.compile(r"^[0-9a-f]{64}$")
@@ -328,12 +331,18 @@ class UploadStore:
             if tmp.exists():
                 shutil.rmtree(tmp, ignore_errors=True)
 
+    def of_kind(self, upload_id: str, kind: str, field: str) -> Upload:
+        """Upload ``upload_id``, which must be of ``kind`` (else :class:`InputError` on
+        ``field`` naming both kinds)."""
+        up = self.get(upload_id)
+        if up.kind != kind:
+            raise InputError(field, f"upload '{upload_id}' is a {up.kind} upload, not "
+                                    f"{KIND_NAMES[kind]}")
+        return up
+
     def sumo_config(self, upload_id: str, config: str) -> Path:
         """The path of ``.sumocfg`` member ``config`` of a SUMO upload (choices listed)."""
-        up = self.get(upload_id)
-        if up.kind != "sumo":
-            raise InputError("sumo.upload", f"upload '{upload_id}' is a {up.kind} file, "
-                             "not a SUMO scenario zip")
+        up = self.of_kind(upload_id, "sumo", "sumo.upload")
         configs = list(up.found["configs"])
         if config not in configs:
             raise InputError("sumo.config", f"'{config}' is not a .sumocfg of upload "
@@ -342,16 +351,8 @@ class UploadStore:
 
     def trajectory(self, upload_id: str) -> Path:
         """The stored file of a trajectory upload."""
-        up = self.get(upload_id)
-        if up.kind != "trajectory":
-            raise InputError("trajectory.upload", f"upload '{upload_id}' is a {up.kind} "
-                             "upload, not a trajectory (CSV or MCAP)")
-        return up.file
+        return self.of_kind(upload_id, "trajectory", "trajectory.upload").file
 
     def tire(self, upload_id: str) -> Path:
         """The stored file of a tire upload."""
-        up = self.get(upload_id)
-        if up.kind != "tire":
-            raise InputError("tire.upload", f"upload '{upload_id}' is a {up.kind} upload, "
-                             "not a .tir file")
-        return up.file
+        return self.of_kind(upload_id, "tire", "tire.upload").file

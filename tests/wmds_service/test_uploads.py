@@ -135,6 +135,13 @@ def test_trajectory_and_tire_uploads_report_what_they_hold(tmp_path: Path) -> No
     assert store.tire(tir.id).read_bytes() == (DATA / "MagicFormula61_Parameters.tir").read_bytes()
     with pytest.raises(InputError, match="is a tire upload, not a trajectory"):
         store.trajectory(tir.id)
+    # each accessor refuses the other kinds, naming its field and both kinds
+    with pytest.raises(InputError, match=r"^tire\.upload: .* is a trajectory upload, not a "
+                                         r"\.tir file$"):
+        store.tire(up.id)
+    with pytest.raises(InputError, match=r"^sumo\.upload: .* is a tire upload, not a SUMO "
+                                         r"scenario zip$"):
+        store.sumo_config(tir.id, "run.sumocfg")
     with pytest.raises(InputError, match="not a valid .tir file"):
         store.put("x.tir", [b"[MODEL]\nFITTYP = 99\n"])
     assert sorted(p.name for p in store.root.iterdir()) == sorted([up.id, tir.id])
