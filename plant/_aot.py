@@ -316,13 +316,18 @@ def to_jit(reason: str) -> None:
 # --- building -------------------------------------------------------------------------
 
 
+def jit_disabled() -> bool:
+    """``WMDS_NO_JIT`` is set (1, true, yes): kernels run as plain Python. Read here, the
+    module both this one and :mod:`plant._jit` (which imports this one) take it from."""
+    return os.environ.get("WMDS_NO_JIT", "0") in ("1", "true", "yes")
+
+
 def why_not_buildable() -> str | None:
     """Why this process cannot build the module (None when it can): kernels not compiled
     (``WMDS_NO_JIT=1``), or no C compiler for ``numba.pycc``'s C part."""
     import shutil
 
-    # the variable as plant._jit reads it (this module must not import _jit: _jit imports it)
-    if os.environ.get("WMDS_NO_JIT", "0") in ("1", "true", "yes"):
+    if jit_disabled():
         return "WMDS_NO_JIT=1: the kernels are not compiled"
     if not any(shutil.which(c) for c in (os.environ.get("CC", "cc"), "cc", "gcc", "clang")):
         return "no C compiler (cc, gcc or clang; or $CC): numba.pycc needs one"

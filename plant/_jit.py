@@ -37,7 +37,7 @@ from plant import _aot
 
 F = TypeVar("F", bound=Callable[..., object])
 
-JIT_ENABLED: bool = os.environ.get("WMDS_NO_JIT", "0") not in ("1", "true", "yes")
+JIT_ENABLED: bool = not _aot.jit_disabled()
 
 _kernel_dirs: list[Path] = [Path(__file__).resolve().parent]  # plant/, then the layers above
 _hashes: dict[tuple[Path, ...], str] = {}
