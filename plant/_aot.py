@@ -32,7 +32,6 @@ import importlib.machinery
 import importlib.util
 import json
 import os
-import platform
 import sys
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
@@ -109,7 +108,7 @@ def numba_type_code(t: Any) -> str | None:
 
 def cpu_fingerprint() -> str:
     """What the module's machine code depends on: machine, CPU model and feature flags."""
-    text = platform.machine() + platform.processor()
+    text = os.uname().machine  # not platform.processor(): it runs `uname -p`
     try:
         with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
             for line in f:
@@ -124,6 +123,16 @@ def cpu_fingerprint() -> str:
 
 
 def _numba_version() -> str:
+    """The installed numba's version, from the name of its ``.dist-info`` directory on
+    ``sys.path`` (``importlib.metadata`` costs 35-50 ms of imports and lookup at every
+    process start; it is asked only when no such directory is found)."""
+    for entry in sys.path:
+        try:
+            found = sorted(Path(entry or ".").glob("numba-*.dist-info"))
+        except OSError:
+            continue
+        if found:
+            return found[0].name[len("numba-"):-len(".dist-info")]
     from importlib.metadata import PackageNotFoundError, version
 
     try:
@@ -140,7 +149,10 @@ def source_root() -> Path:
 def aot_dir(cache_base: Path) -> Path:
     """Where this checkout's module lives for this interpreter and CPU: one directory per
     source root, so checkouts sharing a cache do not replace each other's module."""
-    key = "\n".join((str(source_root()), sys.version, platform.platform(), cpu_fingerprint()))
+    # os.uname, not platform.platform(): that runs `uname -p` in a subprocess (14 ms)
+    uname = os.uname()
+    key = "\n".join((str(source_root()), sys.version, uname.sysname, uname.machine,
+                     cpu_fingerprint()))
     return cache_base / "aot" / hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
