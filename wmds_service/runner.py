@@ -50,7 +50,8 @@ from wmds_service.control.params import (
 from wmds_service.errors import InputError
 from wmds_service.metrics import compute_metrics
 from wmds_service.outputs import write_mcap, write_metrics
-from wmds_service.plots import PlotProcess, plot_data, write_plots
+from wmds_service.plot_process import PlotProcess
+from wmds_service.plots import plot_data, write_plots
 from wmds_service.reference import ReferenceMotion
 from wmds_service.scenarios import ScenarioInfo, file_spec, get_scenario, resolve
 from wmds_service.scenarios import list_scenarios as _list_scenarios
@@ -378,7 +379,7 @@ def write_artifacts(
     """MCAP, plots and metrics.json of a run.
 
     The plots are drawn while the MCAP is written: by ``plotter`` (a
-    :class:`~wmds_service.plots.PlotProcess` started before the run, which has imported
+    :class:`~wmds_service.plot_process.PlotProcess` started before the run, which has imported
     matplotlib meanwhile) when given, else in a thread (the MCAP's kernels and zstd run
     without the GIL, so the two overlap in part). matplotlib is imported only when plots
     are asked for; a ``plotter`` is closed unused when they are not."""

@@ -1,5 +1,5 @@
-"""The plots drawn in a child process (wmds_service/plots.py ``PlotProcess``, what ``wmds run``
-uses) against the same plots drawn in this process, and the child's failures."""
+"""The plots drawn in a child process (``PlotProcess`` of wmds_service/plot_process.py, what
+``wmds run`` uses) against the same plots drawn in this process, and the child's failures."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wmds_service.plots import PlotError, PlotProcess, plot_data, write_plots
+from wmds_service.plot_process import PlotError, PlotProcess
+from wmds_service.plots import plot_data, write_plots
 from wmds_service.runner import write_artifacts
 from wmds_service.simulation import SimulationResult
 

@@ -11,7 +11,7 @@ from wmds_service.cli.command import Command, parse_set
 from wmds_service.errors import InputError
 
 if TYPE_CHECKING:
-    from wmds_service.plots import PlotProcess
+    from wmds_service.plot_process import PlotProcess
     from wmds_service.scenarios.sumocfg_source import ConfigRun
 
 
@@ -87,9 +87,10 @@ def sumo_config_run(args: argparse.Namespace) -> ConfigRun:
 def run(args: argparse.Namespace) -> int:
     plotter = None
     if not args.no_plots:
-        # forked now, while this process is light and has no threads: the child imports
-        # matplotlib during the run and draws while the MCAP is written
-        from wmds_service.plots import PlotProcess
+        # forked now, before numpy, while this process is light and has no threads: the
+        # child imports numpy and matplotlib during the run and draws while the MCAP is
+        # written
+        from wmds_service.plot_process import PlotProcess
 
         plotter = PlotProcess()
     try:
