@@ -8,6 +8,7 @@ itself is :mod:`wmds_service.plots`.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import pickle
@@ -62,6 +63,9 @@ def _draw_in_two(data: PlotData, out_dir: Path) -> list[Path]:
     from wmds_service.plots import PLOTS, draw_plots
 
     read_fd, write_fd = os.pipe()
+    # the objects made so far (matplotlib's modules, the data) out of the collector's reach:
+    # its passes would write to their pages and copy them into the fork
+    gc.freeze()
     pid = os.fork()
     if pid == 0:  # the forked process: draw, report a failure down the pipe, leave at once
         os.close(read_fd)
