@@ -11,6 +11,7 @@ workers start with no simulation open (libsumo allows one per process).
 
 from __future__ import annotations
 
+import gc
 import tempfile
 from pathlib import Path
 
@@ -33,3 +34,6 @@ def warm_up() -> None:
 
 
 warm_up()
+# everything loaded so far out of the collector's reach: in each forked worker, its passes
+# would write to these objects' pages and copy them (a fork's memory is shared until written)
+gc.freeze()
