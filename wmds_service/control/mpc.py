@@ -74,6 +74,7 @@ FloatArray = NDArray[np.float64]
 NX = 14  # p(2) v(2) a(2) theta(2) w(2) z_x(2) z_y(2)
 NU = 4  # j(2) u(2)
 IP, IV, IA, ITH, IW, IZX, IZY = 0, 2, 4, 6, 8, 10, 12
+IAA = 14  # with mca.tracking_lag: the base's delivered acceleration (2, earth frame), NX + 2
 OCTAGON = 8  # faces of the acceleration / jerk polygons
 # OSQP adapts its step size rho every this many iterations. Its default (0) times the
 # adaptation by the measured setup time, so the iterates depend on the machine's load: a
@@ -151,6 +152,12 @@ def jerk_along(mca: Any) -> bool:
     """Whether the jerk bound is split along/across the force (``mca.jerk_along_force``: 0
     never, 1 always, 2 only without preview, where the plan cannot anticipate an onset)."""
     return mca.jerk_along_force == 1 or (mca.jerk_along_force == 2 and not mca.preview)
+
+
+def tracking_lag_on(mca: Any) -> bool:
+    """Whether the prediction models the base's tracking lag (``mca.tracking_lag``: 0 never,
+    1 always, 2 only with preview, where it was measured to help)."""
+    return mca.tracking_lag == 1 or (mca.tracking_lag == 2 and bool(mca.preview))
 
 
 def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:
@@ -490,6 +497,11 @@ class CueingMpc:
         self.plan: FloatArray | None = None
         self.plan_k = 0
         self.hold_steps = int(round(m.fallback_hold_s / self.dt))
+        # the base's tracking lag in the prediction (mca.tracking_lag; :meth:`_lag_values`)
+        self.lag = tracking_lag_on(m)
+        self.nx = NX + 2 if self.lag else NX
+        self.sigma_m = control.mc.low_speed_m_s / self.limits.force_rate_1_s  # sigma_alpha
+        self.a_meas = np.zeros(2)  # the base's acceleration at the last step, earth frame
         # without preview: a cost on the deviation from what the classical MCA would command
         # for the predicted reference (mca.w_classical; :func:`classical_rollout`)
         self.w_cls = float(m.w_classical) if not self.preview else 0.0
@@ -504,25 +516,28 @@ class CueingMpc:
             self.l[self.jerk_rows], self.u[self.jerk_rows] = self._jerk_bounds(
                 np.zeros((self.n, 2)))
             self.A.data[self.jerk_idx] = self._jerk_coefficients(np.zeros((self.n, 2)))
+        if self.lag:
+            self.A.data[self.lag_idx] = self._lag_values(np.zeros(self.n), np.array([1.0, 0.0]),
+                                                         0.0)
         self.backend = BACKENDS[int(m.solver)](self.P, self.q, self.A, self.l, self.u,
                                                self.var_idx, m, solver_factory)
         self.backend.update_g = self.along
 
     # ---- QP structure ------------------------------------------------------------------
     def _xi(self, k: int, j: int) -> int:
-        return k * NX + j
+        return k * self.nx + j
 
     def _ui(self, k: int, j: int) -> int:
-        return (self.n + 1) * NX + k * NU + j
+        return (self.n + 1) * self.nx + k * NU + j
 
     def _si(self, k: int) -> int:  # k = 1..N
-        return (self.n + 1) * NX + self.n * NU + (k - 1)
+        return (self.n + 1) * self.nx + self.n * NU + (k - 1)
 
     def _build(self, sp: Any) -> None:
         n, hs, c = self.n, self.hs, self.control
         m = c.mca
         g = GRAVITY_M_S2
-        nz = (n + 1) * NX + n * NU + n
+        nz = (n + 1) * self.nx + n * NU + n
         self.nz = nz
         # ---- cost
         pr: list[int] = []
@@ -596,11 +611,13 @@ class CueingMpc:
         inf = math.inf
         # initial state
         self.rows_init = row[0]
-        for j in range(NX):
+        for j in range(self.nx):
             ent(new_row(0.0, 0.0), self._xi(0, j), 1.0)
         # dynamics
         self.rows_dyn = row[0]
         self.psi_entries: list[tuple[int, int, int, float, int]] = []  # (row, col, kind, scale, k)
+        # (row, col, kind, out comp, src comp, k, scale) of mca.tracking_lag's entries
+        self.lag_entries: list[tuple[int, int, int, int, int, int, float]] = []
         for k in range(n):
             h = float(hs[k])
             ad, bd = self.oto_st[k].ad, self.oto_st[k].bd
@@ -645,13 +662,27 @@ class CueingMpc:
                     ent(r, u0 + 2 + ax, -bd[i] * g * h * h / 6)
                     # heading-dependent: platform-frame component ax of R(-psi)(a + h/2 j)
                     for src in range(2):
+                        if self.lag:  # R(-psi) times the delivered acceleration's average
+                            for kind, col in enumerate((x0 + IAA + src, x0 + IA + src,
+                                                        u0 + src)):
+                                ent(r, col, 1.0)  # placeholder, set per solve
+                                self.lag_entries.append((r, col, kind, ax, src, k, -bd[i]))
+                            continue
                         ent(r, x0 + IA + src, 1.0)  # placeholder, set per solve
                         self.psi_entries.append((r, x0 + IA + src, ax * 2 + src, -bd[i], k))
                         ent(r, u0 + src, 1.0)
                         self.psi_entries.append((r, u0 + src, ax * 2 + src,
                                                  -bd[i] * h / 2, k))
+            # the delivered acceleration: a_d+ = M3 a_d + M4 a + M5 j (:meth:`_lag_values`)
+            for comp in range(2 if self.lag else 0):
+                r = new_row(0.0, 0.0)
+                ent(r, x1 + IAA + comp, -1.0)
+                for kind, base_col in ((3, x0 + IAA), (4, x0 + IA), (5, u0)):
+                    for src in range(2):
+                        ent(r, base_col + src, 1.0)  # placeholder, set per solve
+                        self.lag_entries.append((r, base_col + src, kind, comp, src, k, 1.0))
         # the rows of the otolith equations, for the reference term
-        self.oto_rows = np.array([[self.rows_dyn + k * NX + 10 + a for a in range(4)]
+        self.oto_rows = np.array([[self.rows_dyn + k * self.nx + 10 + a for a in range(4)]
                                   for k in range(n)])
         # hall
         hn, hb = hall_faces(c)
@@ -700,16 +731,18 @@ class CueingMpc:
         nrow = row[0]
         # variables scaled to their typical size (x = D x~): the ADMM iterations converge in
         # a few tens of steps instead of hundreds (the raw weights span ~1e8)
-        typical = np.empty(NX)
+        typical = np.empty(self.nx)
         typical[IP:IP + 2] = max(m.hall_radius_m, m.hall_x_m, m.hall_y_m)
         typical[IV:IV + 2] = 3.0
         typical[IA:IA + 2] = lim.accel_m_s2
         typical[ITH:ITH + 2] = tc.max_angle_rad
         typical[IW:IW + 2] = tc.max_rate_rad_s
         typical[IZX:IZX + 2] = typical[IZY:IZY + 2] = (1.0, 3.5)
+        if self.lag:
+            typical[IAA:IAA + 2] = lim.accel_m_s2
         dscale = np.ones(nz)
         for k in range(n + 1):
-            dscale[self._xi(k, 0):self._xi(k, 0) + NX] = typical
+            dscale[self._xi(k, 0):self._xi(k, 0) + self.nx] = typical
         for k in range(n):
             dscale[self._ui(k, 0):self._ui(k, 0) + 2] = lim.jerk_m_s3
             dscale[self._ui(k, 2):self._ui(k, 2) + 2] = tc.max_acc_rad_s2
@@ -736,15 +769,19 @@ class CueingMpc:
             return idx
 
         self.psi_idx = positions(self.psi_entries)
-        self.psi_kind = np.array([e[2] for e in self.psi_entries])
+        self.psi_kind = np.array([e[2] for e in self.psi_entries], dtype=np.int64)
         self.psi_scale = np.array([e[3] * dscale[e[1]] for e in self.psi_entries])
-        self.psi_stage = np.array([e[4] for e in self.psi_entries])
+        self.psi_stage = np.array([e[4] for e in self.psi_entries], dtype=np.int64)
         self.jerk_idx = positions(self.jerk_entries)  # type: ignore[arg-type]
         self.jerk_kind = np.array([e[2] for e in self.jerk_entries])
         self.jerk_comp = np.array([e[3] for e in self.jerk_entries])
         self.jerk_stage = np.array([e[4] for e in self.jerk_entries])
         self.jerk_scale = np.array([dscale[e[1]] for e in self.jerk_entries])
-        self.var_idx = np.concatenate((self.psi_idx, self.jerk_idx))
+        self.lag_idx = positions(self.lag_entries)  # type: ignore[arg-type]
+        le = np.array([e[2:6] for e in self.lag_entries], dtype=np.int64).reshape(-1, 4)
+        self.lag_kind, self.lag_out, self.lag_src, self.lag_stage = le.T
+        self.lag_scale = np.array([e[6] * dscale[e[1]] for e in self.lag_entries])
+        self.var_idx = np.concatenate((self.psi_idx, self.lag_idx, self.jerk_idx))
 
     # ---- per solve -----------------------------------------------------------------------
     def _state(self, cs: FloatArray, x_true: FloatArray) -> tuple[float, float, float, float,
@@ -801,6 +838,48 @@ class CueingMpc:
                 q[it] -= 2.0 * self.cls_w[k - 1, 2 + ax] * th_cl[k - 1, ax] * self.dscale[it]
         return q
 
+    def tracking_lag(self, vx: float, vy: float) -> tuple[FloatArray, float]:
+        """(unit velocity direction (2,), lag [s]) of the base's delivered acceleration
+        across its velocity: ``sigma_alpha / |v|`` (the tire's force build-up over its
+        relaxation length), at most ``mca.tracking_lag_max_s``; below
+        ``mc.standstill_speed_m_s`` (where the wheels turn to the force, not the velocity)
+        faded linearly to 0 at rest, so the model has no step at that speed."""
+        speed = math.hypot(vx, vy)
+        m = self.control.mca
+        v_st = self.control.mc.standstill_speed_m_s
+        if speed < 1e-3:
+            return np.array([1.0, 0.0]), 0.0
+        e = np.array([vx, vy]) / speed
+        if speed < v_st:
+            return e, min(self.sigma_m / v_st, m.tracking_lag_max_s) * speed / v_st
+        return e, min(self.sigma_m / speed, m.tracking_lag_max_s)
+
+    def _lag_values(self, heading: FloatArray, e: FloatArray, tau: float) -> FloatArray:
+        """The entries of ``mca.tracking_lag`` (order of ``lag_entries``). The delivered
+        acceleration a_d follows the command a + j t (a ramp over the stage of length h) at
+        once along the velocity direction e (projector P = e e') and with the lag tau across
+        it (Q = I - P): with alpha = exp(-h / tau), beta = tau (1 - alpha) / h, exactly
+        ``a_d(h) = (alpha Q) a_d + (P + (1 - alpha) Q) a + (h P + (h - tau (1 - alpha)) Q) j``
+        and its stage average ``(beta Q) a_d + (P + (1 - beta) Q) a + (h/2 P + (h/2 - tau +
+        tau beta) Q) j``, which the otolith rows take turned by R(-psi_k). tau = 0: a_d = a."""
+        n = self.n
+        pm = np.outer(e, e)
+        qm = np.eye(2) - pm
+        h = self.hs
+        alpha = np.exp(-h / tau) if tau > 0 else np.zeros(n)
+        beta = tau * (1.0 - alpha) / h
+        mats = np.empty((6, n, 2, 2))
+        mats[0] = beta[:, None, None] * qm
+        mats[1] = pm + (1.0 - beta)[:, None, None] * qm
+        mats[2] = (h / 2)[:, None, None] * pm + (h / 2 - tau + tau * beta)[:, None, None] * qm
+        mats[3] = alpha[:, None, None] * qm
+        mats[4] = pm + (1.0 - alpha)[:, None, None] * qm
+        mats[5] = h[:, None, None] * pm + (h - tau * (1.0 - alpha))[:, None, None] * qm
+        c, sn = np.cos(heading), np.sin(heading)
+        rot = np.stack((np.stack((c, sn), axis=1), np.stack((-sn, c), axis=1)), axis=1)
+        mats[:3] = np.einsum("kij,mkjl->mkil", rot, mats[:3])  # R(-psi_k) M
+        return mats[self.lag_kind, self.lag_stage, self.lag_out, self.lag_src] * self.lag_scale
+
     def _force_directions(self, k0: int) -> FloatArray:
         """(N, 2) the base acceleration the previous plan has at each new stage's middle
         (the current command without one): the direction the wheels' forces point."""
@@ -808,7 +887,7 @@ class CueingMpc:
         if self.plan is None:
             return np.tile(self.a_cmd, (self.n, 1))
         t = mid + (k0 - self.plan_k)
-        nodes = self.plan[:(self.n + 1) * NX].reshape(self.n + 1, NX)
+        nodes = self.plan[:(self.n + 1) * self.nx].reshape(self.n + 1, self.nx)
         return np.column_stack((np.interp(t, self.offsets, nodes[:, IA]),
                                 np.interp(t, self.offsets, nodes[:, IA + 1])))
 
@@ -855,19 +934,23 @@ class CueingMpc:
         th = np.array([cs[CS.TILT_X], cs[CS.TILT_Y]])
         w = np.array([cs[CS.TILT_X_RATE], cs[CS.TILT_Y_RATE]])
         x0 = np.array([px, py, vx, vy, self.a_cmd[0], self.a_cmd[1], th[0], th[1], w[0], w[1],
-                       self.z[0, 0], self.z[0, 1], self.z[1, 0], self.z[1, 1]])
+                       self.z[0, 0], self.z[0, 1], self.z[1, 0], self.z[1, 1]]
+                      + ([self.a_meas[0], self.a_meas[1]] if self.lag else []))
         f, heading = self._prediction(k0, psi)
         cps, sps = np.cos(heading), np.sin(heading)
         # R(-psi): row 0 (x) = [c, s], row 1 (y) = [-s, c]; kind = axis * 2 + source
         coef = np.stack((cps, sps, -sps, cps), axis=1)  # (N, 4)
         ax_vals = coef[self.psi_stage, self.psi_kind] * self.psi_scale
+        if self.lag:
+            e, tau = self.tracking_lag(vx, vy)
+            ax_vals = np.concatenate((ax_vals, self._lag_values(heading, e, tau)))
         if self.along:
             acc = self._force_directions(k0)
             ax_vals = np.concatenate((ax_vals, self._jerk_coefficients(acc)))
         lo = self.l
         hi = self.u
-        lo[self.rows_init:self.rows_init + NX] = x0
-        hi[self.rows_init:self.rows_init + NX] = x0
+        lo[self.rows_init:self.rows_init + self.nx] = x0
+        hi[self.rows_init:self.rows_init + self.nx] = x0
         bd = self.bd_st
         rhs = -np.column_stack((bd[:, 0] * f[:, 0], bd[:, 1] * f[:, 0], bd[:, 0] * f[:, 1],
                                 bd[:, 1] * f[:, 1]))
@@ -958,6 +1041,12 @@ class CueingMpc:
             e = np.ascontiguousarray(self.f_veh[k0:k1, ax] - sim)
             _run_model(self.oto_dt.ad, self.oto_dt.bd, self.oto_dt.c, e, self.z[ax], scratch,
                        out)
+        if self.lag:  # the delivered acceleration (the last 5 ms), earth frame
+            axm = float(np.mean(ys[-5:, Y.AX_TRUE]))
+            aym = float(np.mean(ys[-5:, Y.AY_TRUE]))
+            psi_m = float(ds[-1, D.PSI_EST])
+            cm, sm = math.cos(psi_m), math.sin(psi_m)
+            self.a_meas = np.array([cm * axm - sm * aym, sm * axm + cm * aym])
         if self.refs[k1 - 1, REF.MPC_ON] == 0.0:
             axb = float(ds[-1, D.AX_DEM])
             ayb = float(ds[-1, D.AY_DEM])

@@ -157,6 +157,8 @@ class Mca:
     w_classical: float = 1.0
     classical_substep_s: float = 0.02
     jerk_along_force: int = 2
+    tracking_lag: int = 2
+    tracking_lag_max_s: float = 0.5
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
     hall_y_m: float = 0.0
@@ -288,6 +290,12 @@ def _validate_mca(m: Mca) -> None:
     if m.jerk_along_force not in (0, 1, 2):
         raise ParameterError("mca.jerk_along_force",
                              "must be 0 (never), 1 (always) or 2 (only without preview)")
+    if m.tracking_lag not in (0, 1, 2):
+        raise ParameterError("mca.tracking_lag",
+                             "must be 0 (never), 1 (always) or 2 (only with preview)")
+    if m.tracking_lag_max_s < 0:
+        raise ParameterError("mca.tracking_lag_max_s",
+                             f"must be >= 0, got {m.tracking_lag_max_s}")
     if m.solver not in MPC_SOLVERS.values():
         raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
