@@ -132,9 +132,9 @@ def test_lag_is_the_tires_build_up_faded_at_rest() -> None:
 
 
 @pytest.mark.parametrize(("setting", "preview", "on"), [
-    (None, "true", True), (None, "false", False), (0, "true", False), (1, "false", True),
-    (2, "false", False)])
-def test_default_models_the_lag_with_preview_only(setting: int | None, preview: str,
+    (None, "true", False), (None, "false", False), (0, "true", False), (1, "false", True),
+    (2, "true", True), (2, "false", False)])
+def test_the_setting_chooses_where_the_lag_is_modelled(setting: int | None, preview: str,
                                                   on: bool) -> None:
     over = {"mca.mode": "mpc", "mca.preview": preview}
     if setting is not None:

@@ -156,7 +156,7 @@ def jerk_along(mca: Any) -> bool:
 
 def tracking_lag_on(mca: Any) -> bool:
     """Whether the prediction models the base's tracking lag (``mca.tracking_lag``: 0 never,
-    1 always, 2 only with preview, where it was measured to help)."""
+    the default; 1 always; 2 only with preview, where it was measured to help)."""
     return mca.tracking_lag == 1 or (mca.tracking_lag == 2 and bool(mca.preview))
 
 

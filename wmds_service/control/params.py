@@ -157,7 +157,7 @@ class Mca:
     w_classical: float = 1.0
     classical_substep_s: float = 0.02
     jerk_along_force: int = 2
-    tracking_lag: int = 2
+    tracking_lag: int = 0
     tracking_lag_max_s: float = 0.5
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
