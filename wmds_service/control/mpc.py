@@ -40,6 +40,11 @@ so that where the prediction is poor it falls back toward the classical law, wit
 constraint and the perception cost on top (``mca.w_classical``; only the linear cost changes
 between solves).
 
+Optionally (``mca.tracking_lag``, off by default) two more states model the base's tracking
+lag: the acceleration it delivers, started from the measured one, follows the command at once
+along the base's velocity and with the tire's lag ``sigma_alpha / |v|`` across it
+(:meth:`CueingMpc._lag_values`, exact per stage).
+
 A solve that fails or stops at ``max_iter`` never leaves the platform without a command: the
 previous plan continues (shifted to the current time) for at most ``fallback_hold_s``, then the
 classical MCA takes the steps (``REF.MPC_ON = 0``); both are counted.
