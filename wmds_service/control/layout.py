@@ -194,4 +194,5 @@ class C(IntEnum):
     REALIGN_LEAK_S = 75  # s, ... and leak with this time constant meanwhile (0: they hold)
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
     ALLOC_WNORM = 77  # allocation weight normalisation: 0 by the largest, 1 by the middle
-    N = 78
+    TIRE_OFFSET_FF = 78  # 1: the linear dynamic MC adds the tire's zero-slip lateral force
+    N = 79

@@ -141,6 +141,24 @@ def solve_slip_angle(
     return a
 
 
+@inline_kernel
+def tire_offset_slip(tp: NDArray[np.float64], c_alpha: float, fz: float, speed: float,
+                     sgn: float) -> float:
+    """Slip-angle shift [rad] of the tire-offset feed-forward (``mc.tire_offset_feedforward``,
+    beyond the paper's eq. 4): the tire gives a lateral force Fy0 at zero slip (ply steer and
+    conicity, the MF's SHy / SVy shifts; +47 N per wheel at the static load on the default
+    tire, 0.12 m/s² on the platform), which the linear ``c_alpha * alpha`` leaves out. With the
+    wheel turned ``alpha`` counter-clockwise from its velocity the steady tire slip angle is
+    -alpha rolling forward (``sgn`` = 1) and +alpha backward (``sgn`` = -1), and
+    Fy ~ Fy0 - c_alpha * (tire slip angle), so the demand's lateral force needs the linear
+    model's alpha plus -sgn Fy0 / c_alpha. Fy0 from the Magic Formula at the estimated load
+    ``fz`` [N] and wheel ``speed`` [m/s] (> 0)."""
+    if speed <= 1e-9:
+        return 0.0
+    _, fy0, _ = tire_forces(tp, fz, 0.0, 0.0, 0.0, speed)
+    return -sgn * fy0 / c_alpha
+
+
 @kernel
 def _mf_wheel_forces(tp: NDArray[np.float64], fz: float, kappa: float, alpha: float,
                      vx: float) -> tuple[float, float]:
@@ -270,17 +288,22 @@ def wheel_command(
         sgn = -1.0
     alpha = 0.0
     kappa = 0.0
-    if int(c[C.DYNAMIC]) == McMode.DYNAMIC and f_mag > 0.0:
-        phi = wrap_pi(rho - theta)
+    shift = 0.0  # the tire-offset feed-forward's part of alpha (not a Newton start)
+    if int(c[C.DYNAMIC]) == McMode.DYNAMIC:
         solved = False
-        if int(c[C.SLIP_MODEL]) == SlipModel.MAGIC_FORMULA and sgn > 0.0 and fz > 0.0:
-            alpha, kappa, solved = solve_slips_mf(
-                tp, fz, f_mag, phi, speed, ws[WS.ALPHA_PREV], ws[WS.KAPPA_PREV],
-                ws_new[WS.MF_JAC:WS.MF_JAC + 4])
-        if not solved:
-            kappa = 0.0
-            alpha = solve_slip_angle(c[C.C_ALPHA], f_mag, phi, sgn, c[C.ROOT_TOL],
-                                     int(c[C.ROOT_MODE]), c[C.ROOT_STEP], ws[WS.ALPHA_PREV])
+        if f_mag > 0.0:
+            phi = wrap_pi(rho - theta)
+            if int(c[C.SLIP_MODEL]) == SlipModel.MAGIC_FORMULA and sgn > 0.0 and fz > 0.0:
+                alpha, kappa, solved = solve_slips_mf(
+                    tp, fz, f_mag, phi, speed, ws[WS.ALPHA_PREV], ws[WS.KAPPA_PREV],
+                    ws_new[WS.MF_JAC:WS.MF_JAC + 4])
+            if not solved:
+                kappa = 0.0
+                alpha = solve_slip_angle(c[C.C_ALPHA], f_mag, phi, sgn, c[C.ROOT_TOL],
+                                         int(c[C.ROOT_MODE]), c[C.ROOT_STEP],
+                                         ws[WS.ALPHA_PREV])
+        if not solved and c[C.TIRE_OFFSET_FF] != 0.0 and fz > 0.0:
+            shift = tire_offset_slip(tp, c[C.C_ALPHA], fz, speed, sgn)
     w = smoothstep(speed / c[C.V_STAND])
     # force-direction heading (or its opposite), nearer the current angle
     rho_h = rho
@@ -291,11 +314,12 @@ def wheel_command(
     wf = (1.0 - w) * smoothstep(f_mag / c[C.F_HOLD] - 1.0)
     wv = w
     wh = 1.0 - w - wf + 1e-6  # hold the current angle for what is left
+    a_tot = alpha + shift
     if w >= 1.0:
-        target = theta + alpha  # moving: eq. (7) / (8) exactly, no blend
+        target = theta + a_tot  # moving: eq. (7) / (8) exactly, no blend
     else:
-        hx = wv * math.cos(theta + alpha) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
-        hy = wv * math.sin(theta + alpha) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
+        hx = wv * math.cos(theta + a_tot) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
+        hy = wv * math.sin(theta + a_tot) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
         target = math.atan2(hy, hx)
     step = wrap_pi(target - delta_now)
     j_lim = c[C.STEER_JERK]
@@ -310,7 +334,7 @@ def wheel_command(
     ws_new[WS.DELTA_DEM] = delta_dem
     ws_new[WS.ALPHA_PREV] = alpha * w
     ws_new[WS.KAPPA_PREV] = kappa
-    return delta_dem, f_long * c[C.R_WHEEL], alpha * w, target  # eq. (1)
+    return delta_dem, f_long * c[C.R_WHEEL], a_tot * w, target  # eq. (1)
 
 
 @inline_kernel

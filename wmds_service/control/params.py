@@ -97,6 +97,7 @@ class MotionControl:
     state_source: int = 0
     prediction_horizon_s: float = 0.15
     rolling_resistance_feedforward: int = 1
+    tire_offset_feedforward: int = 0
     stop_speed_m_s: float = 0.3
     slip_model: int = 0
     spin_damping_n_s_m: float = 2500.0
@@ -261,6 +262,8 @@ def _validate(p: ControlParams) -> None:
                              "must be 0 (by the largest weight) or 1 (by the middle weight)")
     if p.mc.rolling_resistance_feedforward not in (0, 1):
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
+    if p.mc.tire_offset_feedforward not in (0, 1):
+        raise ParameterError("mc.tire_offset_feedforward", "must be 0 (off) or 1 (on)")
     if p.observer.side_slip_measurement not in (0, 1):
         raise ParameterError("observer.side_slip_measurement", "must be 0 (off) or 1 (on)")
     for key in ("observer.imu_accel_std_m_s2", "observer.imu_gyro_std_rad_s",
@@ -397,6 +400,7 @@ def build_control_vector(
     c[C.V_STOP] = control.mc.stop_speed_m_s
     c[C.V_LOW] = control.mc.low_speed_m_s
     c[C.SLIP_MODEL] = control.mc.slip_model
+    c[C.TIRE_OFFSET_FF] = control.mc.tire_offset_feedforward
     ob = control.observer
     c[C.OBS_ACC_STD] = ob.imu_accel_std_m_s2
     c[C.OBS_GYRO_STD] = ob.imu_gyro_std_rad_s
