@@ -195,4 +195,6 @@ class C(IntEnum):
     KI_V_FULL_MPC = 76  # m/s, KI_V_FULL on the steps of a model-predictive plan (0: off)
     ALLOC_WNORM = 77  # allocation weight normalisation: 0 by the largest, 1 by the middle
     TIRE_OFFSET_FF = 78  # 1: the linear dynamic MC adds the tire's zero-slip lateral force
-    N = 79
+    STEER_LAG_K = 79  # -, washout on: steer demand plus this times the measured lag (0: off)
+    STEER_LAG_LIM = 80  # rad, ... the lag clipped to this
+    N = 81

@@ -430,7 +430,17 @@ def motion_control_step(
             torque -= spin_damping_torque(c, y_meas, i, vxb - yaw_rate * wy,
                                           vyb + yaw_rate * wx, fz[i])
         u[U.HUB_TORQUE + i] = torque
-        u[U.STEER_ANGLE + i] = delta_dem
+        if c[C.STEER_LAG_K] > 0.0 and c[C.WO_ON] != 0.0:
+            # steer-lag correction (washout on only): the servo lags its demand at a crawl
+            # (the bore torque against the turning patch), which leaves slip the demand did
+            # not ask for; the demand plus K times the measured lag, clipped, faded in with
+            # the wheel speed over mc.standstill_speed_m_s
+            lim = c[C.STEER_LAG_LIM]
+            lag = min(max(delta_dem - y_meas[Y.STEER_ANGLE + i], -lim), lim)
+            w_roll = smoothstep(math.hypot(vwx, vwy) / c[C.V_STAND])
+            u[U.STEER_ANGLE + i] = delta_dem + c[C.STEER_LAG_K] * w_roll * lag
+        else:
+            u[U.STEER_ANGLE + i] = delta_dem
         d[D.SLIP_DEM + i] = alpha
         d[D.FZ_EST + i] = fz[i]
         d[D.F_DEM + i] = math.hypot(f[2 * i], f[2 * i + 1])

@@ -98,6 +98,8 @@ class MotionControl:
     prediction_horizon_s: float = 0.15
     rolling_resistance_feedforward: int = 1
     tire_offset_feedforward: int = 0
+    steer_lag_gain: float = 0.0
+    steer_lag_limit_rad: float = 0.02
     stop_speed_m_s: float = 0.3
     slip_model: int = 0
     spin_damping_n_s_m: float = 2500.0
@@ -264,6 +266,10 @@ def _validate(p: ControlParams) -> None:
         raise ParameterError("mc.rolling_resistance_feedforward", "must be 0 (off) or 1 (on)")
     if p.mc.tire_offset_feedforward not in (0, 1):
         raise ParameterError("mc.tire_offset_feedforward", "must be 0 (off) or 1 (on)")
+    if p.mc.steer_lag_gain < 0.0:
+        raise ParameterError("mc.steer_lag_gain", "must be >= 0 (0: off)")
+    if p.mc.steer_lag_limit_rad <= 0.0:
+        raise ParameterError("mc.steer_lag_limit_rad", "must be > 0")
     if p.observer.side_slip_measurement not in (0, 1):
         raise ParameterError("observer.side_slip_measurement", "must be 0 (off) or 1 (on)")
     for key in ("observer.imu_accel_std_m_s2", "observer.imu_gyro_std_rad_s",
@@ -401,6 +407,8 @@ def build_control_vector(
     c[C.V_LOW] = control.mc.low_speed_m_s
     c[C.SLIP_MODEL] = control.mc.slip_model
     c[C.TIRE_OFFSET_FF] = control.mc.tire_offset_feedforward
+    c[C.STEER_LAG_K] = control.mc.steer_lag_gain
+    c[C.STEER_LAG_LIM] = control.mc.steer_lag_limit_rad
     ob = control.observer
     c[C.OBS_ACC_STD] = ob.imu_accel_std_m_s2
     c[C.OBS_GYRO_STD] = ob.imu_gyro_std_rad_s

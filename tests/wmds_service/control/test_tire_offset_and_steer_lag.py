@@ -1,10 +1,14 @@
-"""The tire-offset feed-forward of the linear dynamic MC (``mc.tire_offset_feedforward``,
-issue #11 session 6): the plant tire gives a lateral force at zero slip (ply steer and
-conicity), which the linear ``c_alpha * alpha`` of eq. (4) leaves out.
+"""Issue #11 session 6, both off by default.
 
-Reference: the plant's own tire (Magic Formula, :func:`plant.tire.tire_forces`) at the steady
-transient slip the steer command leaves, ``vcy / |vcx|`` from the wheel velocity and the steer
-angle as the plant computes them (``plant.model.plant_step``), rolling forward and backward.
+The tire-offset feed-forward of the linear dynamic MC (``mc.tire_offset_feedforward``): the
+plant tire gives a lateral force at zero slip (ply steer and conicity), which the linear
+``c_alpha * alpha`` of eq. (4) leaves out. Reference: the plant's own tire (Magic Formula,
+:func:`plant.tire.tire_forces`) at the steady transient slip the steer command leaves,
+``vcy / |vcx|`` from the wheel velocity and the steer angle as the plant computes them
+(``plant.model.plant_step``), rolling forward and backward.
+
+The steer-lag correction (``mc.steer_lag_gain``, ``mc.steer_lag_limit_rad``): the steer demand
+plus the gain times the clipped measured lag, against its definition.
 """
 
 from __future__ import annotations
@@ -102,3 +106,55 @@ def test_tire_offset_feedforward_off_by_default_and_checked() -> None:
         C.TIRE_OFFSET_FF] == 1.0
     with pytest.raises(ParameterError, match="mc.tire_offset_feedforward"):
         load_control_params(overrides={"mc.tire_offset_feedforward": 2})
+
+
+# ------------------------------------------------------------- the steer-lag correction
+def _steer_commands(gain: float, washout: int, speed: float,
+                    lag_rad: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(steer demands u [rad] with the correction at ``gain``, the wheel command's demands
+    without it) of one motion-control step: the base rolling straight at ``speed`` [m/s]
+    under a small lateral command, the measured steer angles ``lag_rad`` behind the demand."""
+    from plant.layout import U, Y
+    from wmds_service.control.layout import CS, D
+    from wmds_service.control.motion_control import MW, motion_control_step
+
+    plant = PlantParams()
+    tp = load_plant_tire(plant).as_array()
+    y = np.zeros(Y.N)
+    out = []
+    for k, meas in ((0.0, None), (gain, lag_rad)):
+        control = load_control_params(overrides={"mc.steer_lag_gain": k,
+                                                 "washout.enabled": washout})
+        c = build_control_vector(control, plant, SETUPS["dynCLC"], full_scale=False)
+        if meas is not None:
+            for i in range(3):
+                y[Y.STEER_ANGLE + i] = out[0][i] - meas[i]
+        u = np.zeros(U.N)
+        motion_control_step(np.zeros(CS.N), np.zeros(CS.N), c, tp, 0.1, 0.3, 0.05, speed,
+                            0.0, speed, 0.0, 1.0, y, u, np.zeros(D.N), np.zeros(MW.N))
+        out.append(u[U.STEER_ANGLE:U.STEER_ANGLE + 3].copy())
+    return out[1], out[0]
+
+
+def test_steer_lag_correction_adds_the_clipped_measured_lag() -> None:
+    """u = demand + K * clip(demand - measured, +-limit), faded in with the wheel speed over
+    mc.standstill_speed_m_s, washout on only; K = 0 leaves the demand as it is."""
+    lag = (0.002, -0.010, 0.0004)
+    lim = load_control_params().mc.steer_lag_limit_rad
+    assert lim == 0.005
+    u, dem = _steer_commands(3.0, 1, 1.0, lag)
+    np.testing.assert_allclose(u - dem, [3.0 * 0.002, -3.0 * lim, 3.0 * 0.0004], atol=1e-15)
+    assert np.all(np.abs(dem) > 1e-4)  # the wheels do steer (a real demand)
+    u0, dem0 = _steer_commands(0.0, 1, 1.0, lag)
+    assert np.array_equal(u0, dem0) and np.array_equal(dem0, dem)
+    # washout off (the paper's full-scale runs): not applied
+    u_off, dem_off = _steer_commands(3.0, 0, 1.0, lag)
+    assert np.array_equal(u_off, dem_off)
+    # half the standstill speed: smoothstep(0.5) = 0.5 of it
+    u_h, dem_h = _steer_commands(3.0, 1, 0.15, lag)
+    np.testing.assert_allclose(u_h - dem_h, 0.5 * np.array([0.006, -0.015, 0.0012]),
+                               atol=1e-15)
+    with pytest.raises(ParameterError, match="mc.steer_lag_gain"):
+        load_control_params(overrides={"mc.steer_lag_gain": -1.0})
+    with pytest.raises(ParameterError, match="mc.steer_lag_limit_rad"):
+        load_control_params(overrides={"mc.steer_lag_limit_rad": 0.0})
