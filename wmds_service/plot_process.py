@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from wmds_service.plots import PlotData
+    from wmds_service.plots import PlotData, PlotSteps
 
 # the plots a :class:`PlotProcess` hands to the process it forks once the data is there:
 # about half of the drawing's CPU (horizontal8 60 s: error_cdf 0.22 s, timeseries 0.20,
@@ -31,16 +31,19 @@ class PlotError(RuntimeError):
 
 
 def _plot_server(conn: Any) -> None:
-    """The child's side: import matplotlib and load the fonts (a small figure drawn), then
-    draw the one :class:`PlotData` the parent sends; reply ``("ok", paths)`` or
+    """The child's side: import matplotlib and load the fonts (a small figure drawn), build
+    the plots' frames if the data is not there yet (:func:`wmds_service.plots.prepare`),
+    then draw the one :class:`PlotData` the parent sends; reply ``("ok", paths)`` or
     ``("error", traceback)``. End of file (the parent gone or done without plots) ends it."""
     import io
 
-    from wmds_service.plots import DPI, agg_subplots
+    from wmds_service.plots import DPI, agg_subplots, prepare
 
     fig, a = agg_subplots()(figsize=(1, 1))
     a.set_xlabel("x")
     fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    # while the parent still simulates: the frames (axes, labels, grid) need no data
+    prepared = None if conn.poll() else prepare()
     try:
         head, n_buffers = conn.recv()
         buffers = [conn.recv_bytes() for _ in range(n_buffers)]
@@ -48,20 +51,23 @@ def _plot_server(conn: Any) -> None:
         return
     data, out_dir = pickle.loads(head, buffers=buffers)
     try:
-        paths = _draw_in_two(data, Path(out_dir))
+        paths = _draw_in_two(data, Path(out_dir), prepared)
     except Exception:  # noqa: BLE001  (reported to the parent, which raises it)
         conn.send(("error", traceback.format_exc()))
         return
     conn.send(("ok", [str(p) for p in paths]))
 
 
-def _draw_in_two(data: PlotData, out_dir: Path) -> list[Path]:
+def _draw_in_two(data: PlotData, out_dir: Path,
+                 prepared: dict[str, PlotSteps] | None = None) -> list[Path]:
     """Every plot, :data:`FORKED_PLOTS` in a process forked now and the rest in this one,
     at the same time: while the parent writes the MCAP, the three share the two cores
-    instead of the plots waiting for one. An error in the forked one is raised here with
-    its traceback."""
-    from wmds_service.plots import PLOTS, draw_plots
+    instead of the plots waiting for one. ``prepared``: every plot with its frame built
+    (else each process builds its own). An error in the forked one is raised here with its
+    traceback."""
+    from wmds_service.plots import PLOTS, finish, prepare
 
+    here = tuple(name for name in PLOTS if name not in FORKED_PLOTS)
     read_fd, write_fd = os.pipe()
     # the objects made so far (matplotlib's modules, the data) out of the collector's reach:
     # its passes would write to their pages and copy them into the fork
@@ -71,7 +77,9 @@ def _draw_in_two(data: PlotData, out_dir: Path) -> list[Path]:
         os.close(read_fd)
         code = 1
         try:
-            draw_plots(data, out_dir, FORKED_PLOTS)
+            mine = (prepare(FORKED_PLOTS) if prepared is None
+                    else {name: prepared[name] for name in FORKED_PLOTS})
+            finish(mine, data, out_dir)
             code = 0
         except BaseException:  # noqa: BLE001  (its traceback goes to the drawing process)
             os.write(write_fd, traceback.format_exc().encode())
@@ -79,7 +87,8 @@ def _draw_in_two(data: PlotData, out_dir: Path) -> list[Path]:
             os._exit(code)
     os.close(write_fd)
     try:
-        draw_plots(data, out_dir, tuple(name for name in PLOTS if name not in FORKED_PLOTS))
+        finish(prepare(here) if prepared is None else {name: prepared[name] for name in here},
+               data, out_dir)
     finally:
         with os.fdopen(read_fd, "rb") as fh:
             failure = fh.read().decode(errors="replace")

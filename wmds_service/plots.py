@@ -9,7 +9,7 @@ MB), :func:`draw_plots` draws it with matplotlib (in ``wmds run``: in the proces
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Generator, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -126,69 +126,74 @@ def agg_subplots() -> Subplots:
 _LABELS = (("ax", "m/s²"), ("ay", "m/s²"), ("yaw acc", "rad/s²"))
 
 
-def _error_cdf_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
+# A plot is a generator: the first ``next`` builds the figure's frame (axes, labels, grid,
+# margins: what needs no data), ``send((data, path))`` draws the data and saves the PNG (its
+# return value is the path). The plot process builds the frames while the run still
+# simulates (:func:`prepare`), so only the data is drawn once it comes.
+PlotSteps = Generator[None, tuple[PlotData, Path], Path]
+
+
+def _error_cdf_plot(subplots: Subplots) -> PlotSteps:
     """The CDF of |reference - simulated| per axis (paper Fig. 11/12)."""
     fig, axes = subplots(1, 3, figsize=(12, 3.6))
-    for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
-                                     strict=True):
-        e = np.sort(np.abs(r - s))
-        a.plot(e, np.linspace(0, 100, e.shape[0]))
+    for a, (name, unit) in zip(axes, _LABELS, strict=True):
         a.set_xlabel(f"|Δ{name}| [{unit}]")
         a.set_ylabel("CDF [%]")
         a.grid(True)
-    fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.16, top=0.86, wspace=0.28)
+    data, path = yield
+    for a, r, s in zip(axes, data.reference, data.simulated, strict=True):
+        e = np.sort(np.abs(r - s))
+        a.plot(e, np.linspace(0, 100, e.shape[0]))
+    fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
     return _save(fig, path)
 
 
-def _timeseries_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
+def _timeseries_plot(subplots: Subplots) -> PlotSteps:
     """Reference vs simulated per axis over time (paper Fig. 9/10)."""
     fig, axes = subplots(3, 1, figsize=(10, 7), sharex=True)
-    for a, r, s, (name, unit) in zip(axes, data.reference, data.simulated, _LABELS,
-                                     strict=True):
-        a.plot(data.t_s, r, label="reference")
-        a.plot(data.t_s, s, label="simulated", alpha=0.8)
+    for a, (name, unit) in zip(axes, _LABELS, strict=True):
         a.set_ylabel(f"{name} [{unit}]")
         a.grid(True)
-    axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(data.title)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
+    data, path = yield
+    for a, r, s in zip(axes, data.reference, data.simulated, strict=True):
+        a.plot(data.t_s, r, label="reference")
+        a.plot(data.t_s, s, label="simulated", alpha=0.8)
+    axes[0].legend(loc="upper right")
+    fig.suptitle(data.title)
     return _save(fig, path)
 
 
-def _workspace_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
+def _workspace_plot(subplots: Subplots) -> PlotSteps:
     """The WMDS CG's path on the hall floor."""
     fig, a = subplots(figsize=(5.5, 5.5))
-    a.plot(data.path_x, data.path_y, label="WMDS CG")
-    a.plot(data.path_x[0], data.path_y[0], "ko", label="start")
-    a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x [m]")
     a.set_ylabel("y [m]")
     a.grid(True)
+    fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
+    data, path = yield
+    a.plot(data.path_x, data.path_y, label="WMDS CG")
+    a.plot(data.path_x[0], data.path_y[0], "ko", label="start")
+    a.set_aspect("equal", adjustable="datalim")
     a.legend()
     a.set_title(f"hall floor: {data.title}")
-    fig.subplots_adjust(left=0.15, right=0.97, bottom=0.11, top=0.93)
     return _save(fig, path)
 
 
-def draw_plots(data: PlotData, out_dir: Path,
-               names: tuple[str, ...] | None = None) -> list[Path]:
-    """``error_cdf.png``, ``timeseries.png``, ``workspace.png``, ``perception.png`` (or the
-    ``names`` of :data:`PLOTS` only), in that order.
-
-    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
-    before the figure is drawn: a third of the plotting time)."""
-    subplots = agg_subplots()
-    return [draw(subplots, data, out_dir / name) for name, draw in PLOTS.items()
-            if names is None or name in names]
-
-
-def _perception_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
+def _perception_plot(subplots: Subplots) -> PlotSteps:
     """Perceived vehicle vs perceived simulator per channel (``perception.py``), the
     detection threshold as a band and the false cues shaded."""
+    from wmds_service.perception import CHANNELS
+
+    fig, axes = subplots(len(CHANNELS), 1, figsize=(10, 10), sharex=True)
+    for a in axes:
+        a.grid(True)
+    axes[-1].set_xlabel("t [s]")
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
+    data, path = yield
     t = data.perception_t_s
-    fig, axes = subplots(len(data.perception), 1, figsize=(10, 10), sharex=True)
     for a, tr in zip(axes, data.perception, strict=True):
         th = tr.threshold
         a.axhspan(-th, th, color="0.85", label="below threshold")
@@ -199,22 +204,54 @@ def _perception_plot(subplots: Subplots, data: PlotData, path: Path) -> Path:
         a.fill_between(t, lo, hi, where=tr.false_cue, color="tab:red", alpha=0.15,
                        linewidth=0, label="false cue")
         a.set_ylabel(f"{tr.name} [{tr.unit}]")
-        a.grid(True)
     axes[0].legend(loc="upper right", fontsize=8, ncol=4)
-    axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{data.title}: perceived motion "
                  "(otoliths fx, fy; canals roll, pitch, yaw rate)")
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.14)
     return _save(fig, path)
 
 
 # every plot of a run, by file name, in the order draw_plots draws them
-PLOTS = {
+PLOTS: dict[str, Callable[[Subplots], PlotSteps]] = {
     "error_cdf.png": _error_cdf_plot,
     "timeseries.png": _timeseries_plot,
     "workspace.png": _workspace_plot,
     "perception.png": _perception_plot,
 }
+
+
+def prepare(names: Iterable[str] | None = None) -> dict[str, PlotSteps]:
+    """The plots ``names`` (default all, in :data:`PLOTS` order) with their frames built."""
+    subplots = agg_subplots()
+    prepared = {}
+    for name, plot in PLOTS.items():
+        if names is None or name in names:
+            steps = plot(subplots)
+            next(steps)
+            prepared[name] = steps
+    return prepared
+
+
+def finish(prepared: dict[str, PlotSteps], data: PlotData, out_dir: Path) -> list[Path]:
+    """Draw ``data`` into every prepared plot and save it in ``out_dir``; their paths."""
+    paths = []
+    for name, steps in prepared.items():
+        try:
+            steps.send((data, out_dir / name))
+        except StopIteration as done:
+            paths.append(done.value)
+        else:  # a plot function yields once
+            raise RuntimeError(f"plot {name} did not finish")
+    return paths
+
+
+def draw_plots(data: PlotData, out_dir: Path,
+               names: Iterable[str] | None = None) -> list[Path]:
+    """``error_cdf.png``, ``timeseries.png``, ``workspace.png``, ``perception.png`` (or the
+    ``names`` of :data:`PLOTS` only), in that order.
+
+    Fixed margins instead of ``tight_layout`` (which lays out every tick label once more
+    before the figure is drawn: a third of the plotting time)."""
+    return finish(prepare(names), data, out_dir)
 
 
 def _save(fig: Any, path: Path) -> Path:

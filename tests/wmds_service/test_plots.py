@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import signal
+import time
 from pathlib import Path
 
 import numpy as np
@@ -86,3 +87,19 @@ def test_an_error_in_the_forked_plot_names_it_with_its_traceback(
         plotter.result()
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [
         "error_cdf.png", "timeseries.png", "workspace.png"]
+
+
+def test_frames_built_before_the_data_draw_the_same_pngs(result: SimulationResult,
+                                                         tmp_path: Path) -> None:
+    """The child builds the plots' frames while it waits for the data (plots.prepare):
+    submitted late, so that it has, the PNGs are the bytes drawn in this process at once."""
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir()
+    there.mkdir()
+    write_plots(result, here)
+    plotter = PlotProcess()
+    time.sleep(3.0)  # the child imports matplotlib (~1 s) and builds the frames meanwhile
+    plotter.submit(plot_data(result), there)
+    plotter.result()
+    for name in NAMES:
+        assert (there / name).read_bytes() == (here / name).read_bytes(), name
