@@ -165,6 +165,13 @@ def tracking_lag_on(mca: Any) -> bool:
     return mca.tracking_lag == 1 or (mca.tracking_lag == 2 and bool(mca.preview))
 
 
+def rest_deadband_on(mca: Any) -> bool:
+    """Whether the plan carries the rest deadband (``mca.rest_deadband``: 0 never; 1 always;
+    2 only with preview, the default, where it was measured to help) with a weight > 0."""
+    on = mca.rest_deadband == 1 or (mca.rest_deadband == 2 and bool(mca.preview))
+    return on and mca.w_rest_l1 > 0.0
+
+
 def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:
     """Loop steps per MPC stage: the first ``mca.step_s``, each next one ``mca.stage_growth``
     times longer (rounded to whole steps), until ``mca.horizon_s`` is covered; a remainder
@@ -538,11 +545,15 @@ class CueingMpc:
     def _si(self, k: int) -> int:  # k = 1..N
         return (self.n + 1) * self.nx + self.n * NU + (k - 1)
 
+    def _ti(self, k: int, ax: int) -> int:  # k = 1..N: |a_ax| at node k (mca.w_rest_l1)
+        return (self.n + 1) * self.nx + self.n * NU + self.n + 2 * (k - 1) + ax
+
     def _build(self, sp: Any) -> None:
         n, hs, c = self.n, self.hs, self.control
         m = c.mca
         g = GRAVITY_M_S2
-        nz = (n + 1) * self.nx + n * NU + n
+        self.l1 = rest_deadband_on(m)
+        nz = (n + 1) * self.nx + n * NU + n + (2 * n if self.l1 else 0)
         self.nz = nz
         # ---- cost
         pr: list[int] = []
@@ -698,6 +709,13 @@ class CueingMpc:
                 ent(r, self._xi(k, IP + 1), hn[f, 1])
                 ent(r, self._si(k), -1.0)
             ent(new_row(0.0, inf), self._si(k), 1.0)
+        # the rest deadband's epigraph: t >= |a| per node and axis (mca.w_rest_l1)
+        for k in range(1, n + 1) if self.l1 else ():
+            for ax in range(2):
+                for sgn in (1.0, -1.0):
+                    r = new_row(0.0, inf)
+                    ent(r, self._ti(k, ax), 1.0)
+                    ent(r, self._xi(k, IA + ax), sgn)
         # acceleration and jerk octagons, tilt boxes
         on, od = _octagon()
         half = OCTAGON // 2
@@ -751,6 +769,11 @@ class CueingMpc:
         for k in range(n):
             dscale[self._ui(k, 0):self._ui(k, 0) + 2] = lim.jerk_m_s3
             dscale[self._ui(k, 2):self._ui(k, 2) + 2] = tc.max_acc_rad_s2
+        if self.l1:
+            dscale[self._ti(1, 0):self._ti(n, 1) + 1] = lim.accel_m_s2
+            self.l1_idx = np.arange(self._ti(1, 0), self._ti(n, 1) + 1)
+            # per unit weight: h_k per node and axis, in the scaled variables
+            self.l1_q = np.repeat(hs, 2) * lim.accel_m_s2
         self.dscale = dscale
         dm = sp.diags(dscale)
         self.P = sp.csc_matrix(sp.triu(dm @ self.P @ dm))
@@ -929,6 +952,14 @@ class CueingMpc:
                 self.z[ax] = self.oto_dt.steady_state(float(e0[ax]))
             self.z_started = True
 
+    def rest_weight(self, vx: float, vy: float) -> float:
+        """The rest deadband's weight at the base's speed (``mca.w_rest_l1``): full at rest,
+        fading linearly to 0 at ``mc.standstill_speed_m_s``, above which the wheels turn to
+        the demanded force at any size."""
+        v_st = self.control.mca.rest_speed_m_s
+        fade = max(0.0, 1.0 - math.hypot(vx, vy) / v_st)
+        return float(self.control.mca.w_rest_l1) * fade
+
     def fill(self, k0: int, k1: int, cs: FloatArray, x_true: FloatArray) -> None:
         """Plan at step ``k0`` (controller state ``cs``, plant state ``x_true``) and write the
         demand rows k0..k1-1 of the reference array."""
@@ -967,6 +998,10 @@ class CueingMpc:
         c0 = time.thread_time()
         q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
             if self.w_cls > 0.0 else None
+        if self.l1:  # the rest deadband: only the linear cost of |a| changes per solve
+            if q is None:
+                q = self.q0.copy()
+            q[self.l1_idx] = self.rest_weight(vx, vy) * self.l1_q
         ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0, q)
         self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)

@@ -159,6 +159,9 @@ class Mca:
     jerk_along_force: int = 2
     tracking_lag: int = 0
     tracking_lag_max_s: float = 0.5
+    rest_deadband: int = 2
+    w_rest_l1: float = 30.0
+    rest_speed_m_s: float = 0.05
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
     hall_y_m: float = 0.0
@@ -296,6 +299,13 @@ def _validate_mca(m: Mca) -> None:
     if m.tracking_lag_max_s < 0:
         raise ParameterError("mca.tracking_lag_max_s",
                              f"must be >= 0, got {m.tracking_lag_max_s}")
+    if m.rest_deadband not in (0, 1, 2):
+        raise ParameterError("mca.rest_deadband",
+                             "must be 0 (never), 1 (always) or 2 (only with preview)")
+    if m.w_rest_l1 < 0:
+        raise ParameterError("mca.w_rest_l1", f"must be >= 0, got {m.w_rest_l1}")
+    if m.rest_speed_m_s <= 0:
+        raise ParameterError("mca.rest_speed_m_s", f"must be > 0, got {m.rest_speed_m_s}")
     if m.solver not in MPC_SOLVERS.values():
         raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
