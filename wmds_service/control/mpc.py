@@ -45,6 +45,11 @@ lag: the acceleration it delivers, started from the measured one, follows the co
 along the base's velocity and with the tire's lag ``sigma_alpha / |v|`` across it
 (:meth:`CueingMpc._lag_values`, exact per stage).
 
+With preview (``mca.rest_deadband``, default 2) an L1 cost on the planned acceleration while
+the base stands (:meth:`CueingMpc.rest_weight`; epigraph variables ``t >= |a|`` per node and
+axis): the standing wheels do not deliver a demand below the hold band, and the L1 cost plans
+such small demands exactly 0, so the tilt is not set against an acceleration that never comes.
+
 A solve that fails or stops at ``max_iter`` never leaves the platform without a command: the
 previous plan continues (shifted to the current time) for at most ``fallback_hold_s``, then the
 classical MCA takes the steps (``REF.MPC_ON = 0``); both are counted.
