@@ -75,10 +75,11 @@ def test_a_base_far_off_centre_is_still_washed_out() -> None:
 
 def test_the_epigraph_holds_and_a_moving_base_plans_as_without_it() -> None:
     """The extra variables bound |a| from above on every node and axis (tight where they
-    are weighted); above mca.rest_speed_m_s the weight is 0 and the plan is the one of the
-    QP without the deadband (to the solver's tolerance)."""
+    are weighted); above mca.rest_speed_m_s the weight is 0 and the second solver plans on
+    the QP without the deadband: the plan is the one without the option, bit for bit."""
     mpc, _ = _plan(30.0, (0.2, 0.25))
-    assert mpc.plan is not None
+    assert mpc.plan is not None and mpc.plan.shape[0] == mpc.nz
+    assert mpc.stats.rest_deadband_solves == 1
     for k in range(1, mpc.n + 1):
         for ax in range(2):
             t = mpc.plan[mpc._ti(k, ax)]
@@ -88,14 +89,14 @@ def test_the_epigraph_holds_and_a_moving_base_plans_as_without_it() -> None:
     v0 = (0.5, -0.2)
     off, acc_off = _plan(0.0, (1.0, -0.5), v0)
     on, acc_on = _plan(30.0, (1.0, -0.5), v0)
-    assert on.rest_weight(*v0) == 0.0
+    assert on.rest_weight(*v0) == 0.0 and on.stats.rest_deadband_solves == 0
     assert float(np.max(np.abs(acc_off))) > 0.05
-    assert acc_on == pytest.approx(acc_off, abs=1e-3 * float(np.max(np.abs(acc_off))) + 1e-4)
     assert on.plan is not None and off.plan is not None
-    n1 = (on.n + 1) * on.nx
-    x_on = on.plan[:n1].reshape(on.n + 1, on.nx)
-    x_off = off.plan[:n1].reshape(off.n + 1, off.nx)
-    assert x_on[:, IP:IV + 2] == pytest.approx(x_off[:, IP:IV + 2], abs=1e-3)
+    assert on.plan.shape[0] == on.nz_base == off.nz
+    assert np.array_equal(on.plan, off.plan)
+    assert np.array_equal(on.refs[:on.period], off.refs[:off.period])
+    assert np.array_equal(acc_on, acc_off)
+    assert IP == 0 and IV == 2  # the layout the comparisons above rely on
 
 
 def test_rest_weight_fades_linearly_to_the_rest_speed() -> None:

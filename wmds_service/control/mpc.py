@@ -217,6 +217,7 @@ class MpcStats:
     solve_cpu_s: list[float] = field(default_factory=list)  # this thread's CPU time
     iterations: list[int] = field(default_factory=list)
     slack_max_m: float = 0.0
+    rest_deadband_solves: int = 0
 
     def as_dict(self, preview: bool, period_s: float, step_s: float, horizon_n: int,
                 limits: PlatformLimits, solver: str = "osqp") -> dict[str, Any]:
@@ -230,6 +231,7 @@ class MpcStats:
             "solve_cpu_ms": _distribution(self.solve_cpu_s),
             "iterations_mean": float(np.mean(self.iterations)) if self.iterations else 0.0,
             "hall_slack_max_m": self.slack_max_m,
+            "rest_deadband_solves": self.rest_deadband_solves,
             "accel_limit_m_s2": limits.accel_m_s2, "jerk_limit_m_s3": limits.jerk_m_s3,
         }
 
@@ -539,6 +541,17 @@ class CueingMpc:
         self.backend = BACKENDS[int(m.solver)](self.P, self.q, self.A, self.l, self.u,
                                                self.var_idx, m, solver_factory)
         self.backend.update_g = self.along
+        # with the rest deadband, a second solver on the QP without it (the leading block)
+        # plans while the deadband's weight is 0: a moving base's plan is the one before
+        self.backend_base = self.backend
+        if self.l1:
+            nb, zb = self.nrow_base, self.nz_base
+            self.backend_base = BACKENDS[int(m.solver)](
+                sp.csc_matrix(self.P[:zb, :zb]), self.q[:zb].copy(),
+                sp.csc_matrix(self.A[:nb, :zb]), self.l[:nb].copy(), self.u[:nb].copy(),
+                self.var_idx_base, m, solver_factory)
+            self.backend_base.update_g = self.along
+        self.used: set[int] = set()  # backends that have solved (the first solve is cold)
 
     # ---- QP structure ------------------------------------------------------------------
     def _xi(self, k: int, j: int) -> int:
@@ -714,13 +727,6 @@ class CueingMpc:
                 ent(r, self._xi(k, IP + 1), hn[f, 1])
                 ent(r, self._si(k), -1.0)
             ent(new_row(0.0, inf), self._si(k), 1.0)
-        # the rest deadband's epigraph: t >= |a| per node and axis (mca.w_rest_l1)
-        for k in range(1, n + 1) if self.l1 else ():
-            for ax in range(2):
-                for sgn in (1.0, -1.0):
-                    r = new_row(0.0, inf)
-                    ent(r, self._ti(k, ax), 1.0)
-                    ent(r, self._xi(k, IA + ax), sgn)
         # acceleration and jerk octagons, tilt boxes
         on, od = _octagon()
         half = OCTAGON // 2
@@ -756,6 +762,16 @@ class CueingMpc:
                 ent(r, self._ui(k, 1), on[f, 1])
             for ax in range(2):
                 ent(new_row(-tc.max_acc_rad_s2, tc.max_acc_rad_s2), self._ui(k, 2 + ax), 1.0)
+        # the rest deadband's epigraph: t >= |a| per node and axis (mca.w_rest_l1), the
+        # last rows and variables, so that the QP without them is the leading block
+        self.nrow_base = row[0]
+        self.nz_base = nz - (2 * n if self.l1 else 0)
+        for k in range(1, n + 1) if self.l1 else ():
+            for ax in range(2):
+                for sgn in (1.0, -1.0):
+                    r = new_row(0.0, inf)
+                    ent(r, self._ti(k, ax), 1.0)
+                    ent(r, self._xi(k, IA + ax), sgn)
         nrow = row[0]
         # variables scaled to their typical size (x = D x~): the ADMM iterations converge in
         # a few tens of steps instead of hundreds (the raw weights span ~1e8)
@@ -790,8 +806,9 @@ class CueingMpc:
         self.l = np.asarray(lo, dtype=np.float64)
         self.u = np.asarray(hi, dtype=np.float64)
 
-        def positions(entries: list[tuple[int, int, int, Any, int]]) -> NDArray[np.int64]:
-            """Where the (row, col, ...) entries sit in A.data (column-major)."""
+        def positions(entries: list[tuple[int, int, int, Any, int]], a: Any = a
+                      ) -> NDArray[np.int64]:
+            """Where the (row, col, ...) entries sit in a.data (column-major)."""
             idx = np.empty(len(entries), dtype=np.int64)
             for e, (r, col, *_) in enumerate(entries):
                 start, stop = a.indptr[col], a.indptr[col + 1]
@@ -815,6 +832,10 @@ class CueingMpc:
         self.lag_kind, self.lag_out, self.lag_src, self.lag_stage = le.T
         self.lag_scale = np.array([e[6] * dscale[e[1]] for e in self.lag_entries])
         self.var_idx = np.concatenate((self.psi_idx, self.lag_idx, self.jerk_idx))
+        # the same entries in the leading block (the QP without the rest deadband)
+        base = a[:self.nrow_base, :self.nz_base]
+        self.var_idx_base = np.concatenate([positions(e, base) for e in (  # type: ignore[arg-type]
+            self.psi_entries, self.lag_entries, self.jerk_entries)])
 
     # ---- per solve -----------------------------------------------------------------------
     def _state(self, cs: FloatArray, x_true: FloatArray) -> tuple[float, float, float, float,
@@ -1003,22 +1024,29 @@ class CueingMpc:
         c0 = time.thread_time()
         q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
             if self.w_cls > 0.0 else None
-        if self.l1:  # the rest deadband: only the linear cost of |a| changes per solve
+        backend, nz, nr = self.backend, self.nz, lo.shape[0]
+        if self.l1 and self.rest_weight(vx, vy) > 0.0:  # the rest deadband: its linear cost
             if q is None:
                 q = self.q0.copy()
             q[self.l1_idx] = self.rest_weight(vx, vy) * self.l1_q
-        ok, x, iters = self.backend.solve(lo, hi, ax_vals, self.stats.solves == 0, q)
+            self.stats.rest_deadband_solves += 1
+        elif self.l1:  # the QP without it
+            backend, nz, nr = self.backend_base, self.nz_base, self.nrow_base
+            q = None if q is None else q[:nz]
+        cold = id(backend) not in self.used
+        self.used.add(id(backend))
+        ok, x, iters = backend.solve(lo[:nr], hi[:nr], ax_vals, cold, q)
         self.stats.solve_cpu_s.append(time.thread_time() - c0)
         self.stats.solve_times_s.append(time.perf_counter() - t0)
         self.stats.solves += 1
         self.stats.iterations.append(iters)
-        if x is not None and x.shape[0] != self.nz:
+        if x is not None and x.shape[0] != nz:
             raise AssertionError(("solution size", x.shape))
         ok = ok and x is not None and bool(np.all(np.isfinite(x)))
         if ok:
             assert x is not None
             self.stats.solved += 1
-            self.plan = x * self.dscale
+            self.plan = x * self.dscale[:nz]
             self.plan_k = k0
             slack = self.plan[self._si(1):self._si(self.n) + 1]
             self.stats.slack_max_m = max(self.stats.slack_max_m, float(slack.max()))
