@@ -130,3 +130,35 @@ def test_the_setting_and_the_qp_without_it(mode: int, preview: int, weight: floa
 def test_bad_settings_name_the_field(key: str, value: float) -> None:
     with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
         load_control_params(overrides={key: value})
+
+
+def test_closed_loop_a_standing_base_is_not_given_a_demand_it_does_not_follow() -> None:
+    """sumo-reverse-park with preview (hall 10 m): where the base stands in the last 20 s
+    (the car parked), without the deadband the MPC holds a demand the base does not follow and
+    tilts against it, a steady perceived error of about half the fy threshold; with it the
+    demand there is zero and the tilt renders only what the car does."""
+    from wmds_service.control.layout import D
+    from wmds_service.perception import perceived_signals
+    from wmds_service.runner import prepare_job, run_job
+
+    out = {}
+    for mode in (0, 2):
+        res, _ = run_job(prepare_job("sumo-reverse-park", "dynCLC", None, {
+            "mca.mode": "mpc", "mca.rest_deadband": mode, "workspace.limit_m": 10.0}))
+        st = np.asarray(res.states[1:], dtype=np.float64)
+        speed = np.hypot(st[:, X.VEL_X], st[:, X.VEL_Y])
+        t = np.asarray(res.t_s[:speed.shape[0]])
+        stand = (speed < 0.005) & (t > t[-1] - 20.0)
+        dem = np.hypot(np.asarray(res.diagnostics[:, D.AX_DEM], dtype=np.float64),
+                       np.asarray(res.diagnostics[:, D.AY_DEM], dtype=np.float64))
+        sig = perceived_signals(res)
+        err = np.hypot(sig["fx"][0] - sig["fx"][1], sig["fy"][0] - sig["fy"][1])
+        out[mode] = (int(np.count_nonzero(stand)), float(np.median(dem[stand])),
+                     float(np.median(err[stand])))
+    n_off, dem_off, err_off = out[0]
+    n_on, dem_on, err_on = out[2]
+    assert n_off > 10000 and n_on > 10000  # the base stands for > 10 s in both runs
+    assert dem_off > 0.05  # the held demand [m/s^2]
+    assert err_off > 0.01  # and its perceived error [m/s^2] (fy threshold 0.057)
+    assert dem_on < 1e-6
+    assert err_on < 0.1 * err_off
