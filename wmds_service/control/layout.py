@@ -197,4 +197,6 @@ class C(IntEnum):
     TIRE_OFFSET_FF = 78  # 1: the linear dynamic MC adds the tire's zero-slip lateral force
     STEER_LAG_K = 79  # -, washout on: steer demand plus this times the measured lag (0: off)
     STEER_LAG_LIM = 80  # rad, ... the lag clipped to this
-    N = 81
+    MISALIGN_JERK = 81  # m/s^3, washout on: the blended steer target's departure from the
+    #                     velocity heading bounded by m j sigma / (c_alpha v) (0: off)
+    N = 82

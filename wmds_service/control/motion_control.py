@@ -321,6 +321,16 @@ def wheel_command(
         hx = wv * math.cos(theta + a_tot) + wf * math.cos(rho_h) + wh * math.cos(delta_now)
         hy = wv * math.sin(theta + a_tot) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
         target = math.atan2(hy, hx)
+        j_mis = c[C.MISALIGN_JERK]
+        if j_mis > 0.0 and c[C.WO_ON] != 0.0 and speed > 1e-9:
+            # a wheel rolling at speed v misaligned by e from its velocity heading (plus the
+            # slip asked for) builds lateral force at c_alpha v e / sigma: e bounded so that
+            # this stays within m j (free at standstill)
+            e_max = j_mis * c[C.MASS] * c[C.SIGMA_Y] / (c[C.C_ALPHA] * speed)
+            if e_max < 0.5 * math.pi:
+                base = theta + a_tot
+                dev = wrap_pi(target - base)
+                target = base + min(max(dev, -e_max), e_max)
     step = wrap_pi(target - delta_now)
     j_lim = c[C.STEER_JERK]
     wl = smoothstep(speed / c[C.V_LOW])
