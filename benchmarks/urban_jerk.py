@@ -46,7 +46,9 @@ RMS_TOLERANCE = 0.05  # issue #11: RMS errors at most 5 % worse than before the 
 PERCEPTION_CHANNELS = ("fx", "fy", "roll_rate", "pitch_rate", "yaw_rate")
 # the crawl measures of issue #11 off: the control chain as before the jolt work
 BEFORE_PARAMS: dict[str, Any] = {"pi.ki_full_speed_m_s": 0.0, "mc.spin_damping_n_s_m": 0.0,
-                                 "mc.steer_jerk_limit_m_s3": 0.0, "pi.realign_angle_rad": 0.0}
+                                 "mc.steer_jerk_limit_m_s3": 0.0, "pi.realign_angle_rad": 0.0,
+                                 "mc.tire_offset_feedforward": 0, "mc.steer_lag_gain": 0.0,
+                                 "mc.crawl_misalign_jerk_m_s3": 0.0}
 
 
 # --perturb: the washout's time constants and the tilt tracker's rate bound, each moved by

@@ -97,10 +97,10 @@ class MotionControl:
     state_source: int = 0
     prediction_horizon_s: float = 0.15
     rolling_resistance_feedforward: int = 1
-    tire_offset_feedforward: int = 0
-    steer_lag_gain: float = 0.0
+    tire_offset_feedforward: int = 1
+    steer_lag_gain: float = 3.0
     steer_lag_limit_rad: float = 0.02
-    crawl_misalign_jerk_m_s3: float = 0.0
+    crawl_misalign_jerk_m_s3: float = 2.0
     stop_speed_m_s: float = 0.3
     slip_model: int = 0
     spin_damping_n_s_m: float = 2500.0

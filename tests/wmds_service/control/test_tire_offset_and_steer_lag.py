@@ -1,4 +1,5 @@
-"""Issue #11 session 6, both off by default.
+"""Issue #11 session 6: the tire-offset feed-forward, the steer-lag correction and the crawl
+misalignment bound (all on by default since session 6, benchmarks/results/jolt_s6.md).
 
 The tire-offset feed-forward of the linear dynamic MC (``mc.tire_offset_feedforward``): the
 plant tire gives a lateral force at zero slip (ply steer and conicity), which the linear
@@ -9,6 +10,11 @@ plant tire gives a lateral force at zero slip (ply steer and conicity), which th
 
 The steer-lag correction (``mc.steer_lag_gain``, ``mc.steer_lag_limit_rad``): the steer demand
 plus the gain times the clipped measured lag, against its definition.
+
+The crawl misalignment bound (``mc.crawl_misalign_jerk_m_s3``): below the standstill speed the
+blended steer target stays within m j sigma / (c_alpha v) of the velocity heading plus the
+demanded slip; against that definition, and the transient-slip force rate it bounds against
+the plant's own relaxation step (:func:`plant.tire_transient.transient_slips`).
 """
 
 from __future__ import annotations
@@ -96,14 +102,14 @@ def test_tire_offset_slip_is_the_free_rolling_slip_angle() -> None:
     assert tire_offset_slip(tp, 67_000.0, 3900.0, 0.0, 1.0) == 0.0  # at rest: nothing
 
 
-def test_tire_offset_feedforward_off_by_default_and_checked() -> None:
+def test_tire_offset_feedforward_on_by_default_and_checked() -> None:
     plant = PlantParams()
-    assert load_control_params().mc.tire_offset_feedforward == 0
+    assert load_control_params().mc.tire_offset_feedforward == 1
     c = build_control_vector(load_control_params(), plant, SETUPS["dynCLC"], full_scale=False)
-    assert c[C.TIRE_OFFSET_FF] == 0.0
-    on = load_control_params(overrides={"mc.tire_offset_feedforward": 1})
-    assert build_control_vector(on, plant, SETUPS["dynCLC"], full_scale=False)[
-        C.TIRE_OFFSET_FF] == 1.0
+    assert c[C.TIRE_OFFSET_FF] == 1.0
+    off = load_control_params(overrides={"mc.tire_offset_feedforward": 0})
+    assert build_control_vector(off, plant, SETUPS["dynCLC"], full_scale=False)[
+        C.TIRE_OFFSET_FF] == 0.0
     with pytest.raises(ParameterError, match="mc.tire_offset_feedforward"):
         load_control_params(overrides={"mc.tire_offset_feedforward": 2})
 
@@ -139,9 +145,10 @@ def _steer_commands(gain: float, washout: int, speed: float,
 def test_steer_lag_correction_adds_the_clipped_measured_lag() -> None:
     """u = demand + K * clip(demand - measured, +-limit), faded in with the wheel speed over
     mc.standstill_speed_m_s, washout on only; K = 0 leaves the demand as it is."""
-    lag = (0.002, -0.010, 0.0004)
-    lim = load_control_params().mc.steer_lag_limit_rad
-    assert lim == 0.005
+    lag = (0.002, -0.030, 0.0004)
+    mc = load_control_params().mc
+    lim = mc.steer_lag_limit_rad
+    assert (mc.steer_lag_gain, lim) == (3.0, 0.02)  # the defaults (jolt_s6.md)
     u, dem = _steer_commands(3.0, 1, 1.0, lag)
     np.testing.assert_allclose(u - dem, [3.0 * 0.002, -3.0 * lim, 3.0 * 0.0004], atol=1e-15)
     assert np.all(np.abs(dem) > 1e-4)  # the wheels do steer (a real demand)
@@ -152,9 +159,88 @@ def test_steer_lag_correction_adds_the_clipped_measured_lag() -> None:
     assert np.array_equal(u_off, dem_off)
     # half the standstill speed: smoothstep(0.5) = 0.5 of it
     u_h, dem_h = _steer_commands(3.0, 1, 0.15, lag)
-    np.testing.assert_allclose(u_h - dem_h, 0.5 * np.array([0.006, -0.015, 0.0012]),
+    np.testing.assert_allclose(u_h - dem_h, 0.5 * np.array([0.006, -0.06, 0.0012]),
                                atol=1e-15)
     with pytest.raises(ParameterError, match="mc.steer_lag_gain"):
         load_control_params(overrides={"mc.steer_lag_gain": -1.0})
     with pytest.raises(ParameterError, match="mc.steer_lag_limit_rad"):
         load_control_params(overrides={"mc.steer_lag_limit_rad": 0.0})
+
+
+# ------------------------------------------------------ the crawl misalignment bound
+def _crawl_target(j_mis: float, washout: int, vx: float, vy: float, fx: float, fy: float,
+                  delta_prev: float) -> tuple[float, float, float]:
+    """(steer target [rad], velocity heading plus the demanded slip [rad], the bound m j sigma /
+    (c_alpha v) [rad]) of one wheel at (vx, vy) [m/s] under the demand (fx, fy) [N], the
+    previous steer demand ``delta_prev``; the crawl steer bound off so the target is bare."""
+    plant = PlantParams()
+    tp = load_plant_tire(plant).as_array()
+    control = load_control_params(overrides={"mc.crawl_misalign_jerk_m_s3": j_mis,
+                                             "washout.enabled": washout,
+                                             "mc.steer_jerk_limit_m_s3": 0.0})
+    c = build_control_vector(control, plant, SETUPS["dynCLC"], full_scale=False)
+    fz = plant.static_wheel_load_n
+    ws = np.zeros(WS.N)
+    ws[WS.DELTA_DEM] = delta_prev
+    ws_new = ws.copy()
+    _, _, alpha_w, target = wheel_command(c, tp, vx, vy, fx, fy, fz, ws, ws_new)
+    speed = math.hypot(vx, vy)
+    w = 3.0 * (speed / c[C.V_STAND]) ** 2 - 2.0 * (speed / c[C.V_STAND]) ** 3
+    base = math.atan2(vy, vx) + alpha_w / w  # alpha_w: the slip angle weighted by w
+    e_max = j_mis * c[C.MASS] * c[C.SIGMA_Y] / (c[C.C_ALPHA] * speed)
+    return target, base, e_max
+
+
+def test_crawl_misalignment_bound_holds_the_target_near_the_velocity_heading() -> None:
+    """A wheel creeping at 0.15 m/s along x with a 600 N demand at 60 deg to it: the blend
+    alone turns the target 0.4-0.6 rad off the velocity line (toward the force direction);
+    bounded it is exactly m j sigma / (c_alpha v) off (j = 2 m/s^3: 0.079 rad on the default
+    platform), on the force's side; washout off or j = 0 leave the blend as it is."""
+    assert load_control_params().mc.crawl_misalign_jerk_m_s3 == 2.0
+    f = (600.0 * math.cos(1.05), 600.0 * math.sin(1.05))
+    free, base, _ = _crawl_target(0.0, 1, 0.15, 0.0, *f, 0.0)
+    assert 0.4 < free - base < 0.8
+    tgt, base2, e_max = _crawl_target(2.0, 1, 0.15, 0.0, *f, 0.0)
+    assert base2 == pytest.approx(base, abs=1e-12)
+    assert e_max == pytest.approx(2.0 * 1200.0 * 0.33 / (67_000.0 * 0.15), rel=0.02)
+    assert tgt - base == pytest.approx(e_max, abs=1e-12)
+    # the other side: a demand at -60 deg
+    tgt_n, base_n, _ = _crawl_target(2.0, 1, 0.15, 0.0, f[0], -f[1], 0.0)
+    assert tgt_n - base_n == pytest.approx(-e_max, abs=1e-12)
+    # within the bound the target is untouched: a slower wheel (larger bound)
+    free_s, base_s, _ = _crawl_target(0.0, 1, 0.01, 0.0, *f, 0.0)
+    tgt_s, _, e_s = _crawl_target(2.0, 1, 0.01, 0.0, *f, 0.0)
+    assert abs(free_s - base_s) < e_s and tgt_s == free_s
+    # washout off (the paper's full-scale runs): not applied
+    assert _crawl_target(2.0, 0, 0.15, 0.0, *f, 0.0)[0] == _crawl_target(0.0, 0, 0.15, 0.0,
+                                                                          *f, 0.0)[0]
+    # at or above the standstill speed the target is eq. (8) exactly, no blend to bound
+    assert _crawl_target(2.0, 1, 0.5, 0.0, *f, 0.0)[0] == _crawl_target(0.0, 1, 0.5, 0.0,
+                                                                         *f, 0.0)[0]
+    with pytest.raises(ParameterError, match="mc.crawl_misalign_jerk_m_s3"):
+        load_control_params(overrides={"mc.crawl_misalign_jerk_m_s3": -1.0})
+
+
+def test_the_bound_is_the_plant_tires_force_rate() -> None:
+    """What the bound is for: a wheel rolling at v misaligned by e from its velocity builds
+    lateral force at c_alpha v sin(e) / sigma in the plant (its transient slip step, from
+    no deflection); at the bound e_max = m j sigma / (c_alpha v) that rate is m j, within the
+    linearisation (sin e, the MF's slope against c_alpha, sigma at the static load)."""
+    from plant.tire_transient import tire_relaxation_lengths, transient_slips
+
+    plant = PlantParams()
+    tp = load_plant_tire(plant).as_array()
+    fz = plant.static_wheel_load_n
+    control = load_control_params()
+    c = build_control_vector(control, plant, SETUPS["dynCLC"], full_scale=False)
+    m, j = c[C.MASS], control.mc.crawl_misalign_jerk_m_s3
+    dt = 1e-3
+    for v in (0.05, 0.1, 0.2):
+        e = j * m * c[C.SIGMA_Y] / (c[C.C_ALPHA] * v)
+        vcx, vcy = v * math.cos(e), -v * math.sin(e)
+        alpha1 = transient_slips(tp, fz, 0.0, 0.0, vcx, 0.0, vcy, dt)[1]
+        fy0 = tire_forces(tp, fz, 0.0, 0.0, 0.0, vcx)[1]
+        fy1 = tire_forces(tp, fz, 0.0, alpha1, 0.0, vcx)[1]
+        rate = abs(fy1 - fy0) / dt
+        assert rate == pytest.approx(m * j, rel=0.1), (v, rate)
+    assert tire_relaxation_lengths(tp, fz)[1] == pytest.approx(c[C.SIGMA_Y], rel=0.02)
