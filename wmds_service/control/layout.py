@@ -199,4 +199,5 @@ class C(IntEnum):
     STEER_LAG_LIM = 80  # rad, ... the lag clipped to this
     MISALIGN_JERK = 81  # m/s^3, washout on: the blended steer target's departure from the
     #                     velocity heading bounded by m j sigma / (c_alpha v) (0: off)
-    N = 82
+    MISALIGN_FADE = 82  # m/s, ... the bound faded in (smoothstep) up to this wheel speed
+    N = 83

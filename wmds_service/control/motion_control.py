@@ -325,12 +325,13 @@ def wheel_command(
         if j_mis > 0.0 and c[C.WO_ON] != 0.0 and speed > 1e-9:
             # a wheel rolling at speed v misaligned by e from its velocity heading (plus the
             # slip asked for) builds lateral force at c_alpha v e / sigma: e bounded so that
-            # this stays within m j (free at standstill)
+            # this stays within m j, the bound faded in (smoothstep) over
+            # mc.crawl_misalign_fade_m_s (free at standstill, the target continuous in v)
             e_max = j_mis * c[C.MASS] * c[C.SIGMA_Y] / (c[C.C_ALPHA] * speed)
-            if e_max < 0.5 * math.pi:
-                base = theta + a_tot
-                dev = wrap_pi(target - base)
-                target = base + min(max(dev, -e_max), e_max)
+            base = theta + a_tot
+            dev = wrap_pi(target - base)
+            dev_b = min(max(dev, -e_max), e_max)
+            target = base + dev + smoothstep(speed / c[C.MISALIGN_FADE]) * (dev_b - dev)
     step = wrap_pi(target - delta_now)
     j_lim = c[C.STEER_JERK]
     wl = smoothstep(speed / c[C.V_LOW])

@@ -101,6 +101,7 @@ class MotionControl:
     steer_lag_gain: float = 3.0
     steer_lag_limit_rad: float = 0.02
     crawl_misalign_jerk_m_s3: float = 2.0
+    crawl_misalign_fade_m_s: float = 0.08
     stop_speed_m_s: float = 0.3
     slip_model: int = 0
     spin_damping_n_s_m: float = 2500.0
@@ -275,6 +276,8 @@ def _validate(p: ControlParams) -> None:
         raise ParameterError("mc.steer_lag_limit_rad", "must be > 0")
     if p.mc.crawl_misalign_jerk_m_s3 < 0.0:
         raise ParameterError("mc.crawl_misalign_jerk_m_s3", "must be >= 0 (0: off)")
+    if p.mc.crawl_misalign_fade_m_s <= 0.0:
+        raise ParameterError("mc.crawl_misalign_fade_m_s", "must be > 0")
     if p.observer.side_slip_measurement not in (0, 1):
         raise ParameterError("observer.side_slip_measurement", "must be 0 (off) or 1 (on)")
     for key in ("observer.imu_accel_std_m_s2", "observer.imu_gyro_std_rad_s",
@@ -421,6 +424,7 @@ def build_control_vector(
     c[C.STEER_LAG_K] = control.mc.steer_lag_gain
     c[C.STEER_LAG_LIM] = control.mc.steer_lag_limit_rad
     c[C.MISALIGN_JERK] = control.mc.crawl_misalign_jerk_m_s3
+    c[C.MISALIGN_FADE] = control.mc.crawl_misalign_fade_m_s
     ob = control.observer
     c[C.OBS_ACC_STD] = ob.imu_accel_std_m_s2
     c[C.OBS_GYRO_STD] = ob.imu_gyro_std_rad_s
