@@ -133,8 +133,13 @@ def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams,
     # the test above), but kinOLC is then worse on every urban scenario measured (score +12
     # to +54 %, README), so the default stays. The wheel-spin damping (issue #11, default
     # 2500 N s/m) takes the 25 Hz spin ringing out of the crawl and most of the wander with it.
+    # Measured with the session-6 crawl measures off (the steer-lag correction and the crawl
+    # misalignment bound, benchmarks/results/jolt_s6.md): with them (the defaults) the base
+    # returns either way (final 0.50 of the 11.3-11.4 m peak, 4.4 %, yaw up to 0.24 rad,
+    # steer demand up to 4.2 rad): asserted at the end.
+    s6_off = {"mc.steer_lag_gain": 0.0, "mc.crawl_misalign_jerk_m_s3": 0.0}
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0,
-                                             "mc.spin_damping_n_s_m": spin_damping})
+                                             "mc.spin_damping_n_s_m": spin_damping, **s6_off})
     result = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, control)
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
     steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
@@ -154,9 +159,16 @@ def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams,
         # up to 6.9 rad (still more than a turn: the lead is what is missing)
         assert dist[-1] < 0.25 * dist.max()
         assert 2.0 * math.pi < steer < 4.0 * math.pi
+    on = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0,
+                                        "mc.spin_damping_n_s_m": spin_damping})
+    r_on = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, on)
+    d_on = np.hypot(r_on.states[:, X.POS_X], r_on.states[:, X.POS_Y])
+    assert d_on.max() > 5.0 and d_on[-1] < 0.1 * d_on.max()
+    assert np.abs(r_on.states[:, X.PSI]).max() < 0.3
+    assert np.abs(r_on.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max() < 2.0 * math.pi
 
 
-@pytest.mark.parametrize("offsets", ["tire", "removed"])
+@pytest.mark.parametrize("offsets", ["tire", "removed", "feedforward"])
 def test_open_loop_washout_limit_is_the_tire_offset(
     plant: PlantParams, monkeypatch: pytest.MonkeyPatch, offsets: str
 ) -> None:
@@ -165,7 +177,9 @@ def test_open_loop_washout_limit_is_the_tire_offset(
     # load, 0.12 m/s^2 on the base: as large as the lateral washout demand while the base
     # crawls back (0.12-0.15 m/s^2). The paper's dynamic MC (eq. 2, c_alpha * alpha through
     # the origin) does not know it and open loop nothing corrects it. With the offsets removed
-    # from the plant tire the same run returns.
+    # from the plant tire the same run returns, and so it does with the tire-offset
+    # feed-forward (mc.tire_offset_feedforward, on by default since session 6): "tire" is
+    # measured without it, "feedforward" at the defaults.
     if offsets == "removed":
         def no_offsets(params: PlantParams) -> TireParameters:
             return dataclasses.replace(load_plant_tire(params), PHY1=0.0, PHY2=0.0, PVY1=0.0,
@@ -177,7 +191,12 @@ def test_open_loop_washout_limit_is_the_tire_offset(
     fy0 = mf52_forces(tire, fz, 0.0, 0.0, 0.0, 1.0)[1]
     print(f"tire offsets {offsets}: Fy(alpha = 0) {fy0:.1f} N per wheel, "
           f"{3.0 * fy0 / MASS_KG:.3f} m/s^2 on the base")
-    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0})
+    # "tire" and "removed": every session-6 measure off (with only the feed-forward off, the
+    # steer-lag correction still brings it to 2.4 of 12.1 m, 20 %)
+    ff = {} if offsets == "feedforward" else {"mc.tire_offset_feedforward": 0,
+                                              "mc.steer_lag_gain": 0.0,
+                                              "mc.crawl_misalign_jerk_m_s3": 0.0}
+    control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0, **ff})
     result = simulate(_pulse_reference(duration_s=30.0), SETUPS["dynOLC"], plant, control)
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
     print(f"washout dynOLC, tire offsets {offsets}: peak {dist.max():.3f} m, final "
@@ -189,7 +208,11 @@ def test_open_loop_washout_limit_is_the_tire_offset(
         # measured: final 3.2 m of the 12.1 m peak (27 %), 2.9 m of it sideways
         assert dist[-1] > 0.2 * dist.max()
         assert abs(result.states[-1, X.POS_Y]) > 0.8 * dist[-1]
-    else:
+    elif offsets == "removed":
         assert fy0 == 0.0
         # measured: 0.01 m (0.1 %)
+        assert dist[-1] < 0.02 * dist.max()
+    else:
+        assert 0.1 < 3.0 * abs(fy0) / MASS_KG < 0.15  # the offsets are in the tire
+        # measured: 0.014 m (0.1 %) with the feed-forward
         assert dist[-1] < 0.02 * dist.max()

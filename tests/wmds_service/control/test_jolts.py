@@ -91,6 +91,12 @@ BEFORE = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_
           "pi.realign_angle_rad": 0}
 
 
+# the session-6 measures (tire-offset feed-forward, steer-lag correction, crawl misalignment
+# bound; benchmarks/results/jolt_s6.md) switched off: the chain the gate and the steer bound were chosen on
+S6_OFF = {"mc.tire_offset_feedforward": 0, "mc.steer_lag_gain": 0.0,
+          "mc.crawl_misalign_jerk_m_s3": 0.0}
+
+
 def _driver_jerk(scenario: str, params: dict | None = None):
     result, metrics = run_job(prepare_job(scenario, "dynCLC", params=params))
     ax, ay, _ = result.perceived()
@@ -237,14 +243,17 @@ def test_steer_bound_lowers_roundabout_jerk_and_intersection_yaw_error() -> None
     """What the steer bound still does with the re-alignment gate (before the gate it was what
     brought hwenv-roundabout within the jerk target, 7.33 vs 9.62): measured roundabout jerk p99
     4.33 m/s^3 with it, 5.72 without (target 7.97); hwenv-intersection RMS yaw-acceleration
-    error 0.4287 with it, 0.476 without (0.4282 before the jolt work)."""
-    _, j_on, metrics = _driver_jerk("hwenv-roundabout")
-    _, j_off, _ = _driver_jerk("hwenv-roundabout", {"mc.steer_jerk_limit_m_s3": 0.0})
+    error 0.4287 with it, 0.476 without (0.4282 before the jolt work). Measured on the chain
+    without the session-6 measures (S6_OFF); with them the intersection's yaw error is 0.379
+    with the bound and 0.386 without, the roundabout's p99 as above within 10 %."""
+    _, j_on, metrics = _driver_jerk("hwenv-roundabout", S6_OFF)
+    _, j_off, _ = _driver_jerk("hwenv-roundabout", {**S6_OFF, "mc.steer_jerk_limit_m_s3": 0.0})
     target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
     p_on, p_off = float(np.percentile(j_on, 99.0)), float(np.percentile(j_off, 99.0))
     assert p_on <= target and p_on < 0.9 * p_off
-    _, _, m_on = _driver_jerk("hwenv-intersection")
-    _, _, m_off = _driver_jerk("hwenv-intersection", {"mc.steer_jerk_limit_m_s3": 0.0})
+    _, _, m_on = _driver_jerk("hwenv-intersection", S6_OFF)
+    _, _, m_off = _driver_jerk("hwenv-intersection",
+                               {**S6_OFF, "mc.steer_jerk_limit_m_s3": 0.0})
     assert m_on["errors"]["yaw_acc"]["rms"] < 0.95 * m_off["errors"]["yaw_acc"]["rms"]
 
 
@@ -320,9 +329,11 @@ def test_a_model_predictive_step_has_its_own_schedule_and_no_gate() -> None:
 
 def test_steer_gap_is_the_largest_target_minus_measured_angle() -> None:
     """Rolling straight at 3 m/s, the washout braking along x: every wheel's target is 0
-    (eq. 8: velocity heading 0, no lateral force); with the encoders at 0.05, -0.2, 0.1 rad
-    the gap is 0.2 rad, recorded (D.STEER_MIS) and kept for the next step's PI."""
-    cs_new, _, _, d, _ = _step(3.0, {"washout.enabled": 1, "tilt.enabled": 0},
+    (eq. 8: velocity heading 0, no lateral force; the tire-offset feed-forward, which shifts
+    it by the tire's 0.7 mrad free-rolling slip, off); with the encoders at 0.05, -0.2,
+    0.1 rad the gap is 0.2 rad, recorded (D.STEER_MIS) and kept for the next step's PI."""
+    cs_new, _, _, d, _ = _step(3.0, {"washout.enabled": 1, "tilt.enabled": 0,
+                                     "mc.tire_offset_feedforward": 0},
                                steer_meas=(0.05, -0.2, 0.1))
     assert d[D.STEER_MIS] == pytest.approx(0.2, abs=1e-12)
     assert cs_new[CS.STEER_MIS] == d[D.STEER_MIS]
@@ -343,15 +354,18 @@ def test_integrators_only_shrink_while_the_wheels_re_align_on_u_turn() -> None:
 
 
 def test_jerk_bound_on_intersection_needs_the_realign_gate() -> None:
-    """hwenv-intersection (dynCLC), the worst traffic scenario: measured jerk p99 6.47 m/s^3
-    with the gate, 14.5 without (the integrators gathered the re-alignments' error and
-    released it when the wheels arrived), against 2 x reference + 1 = 8.58."""
-    _, j_on, metrics = _driver_jerk("hwenv-intersection")
-    _, j_off, _ = _driver_jerk("hwenv-intersection", {"pi.realign_angle_rad": 0.0})
+    """hwenv-intersection (dynCLC), the worst traffic scenario: without the session-6
+    measures, measured jerk p99 6.46 m/s^3 with the gate, 14.5 without (the integrators
+    gathered the re-alignments' error and released it when the wheels arrived), against
+    2 x reference + 1 = 8.58. With them (the defaults) within the bound, 5.89."""
+    _, j_on, metrics = _driver_jerk("hwenv-intersection", S6_OFF)
+    _, j_off, _ = _driver_jerk("hwenv-intersection", {**S6_OFF, "pi.realign_angle_rad": 0.0})
     target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
     assert float(np.percentile(j_on, 99.0)) <= target < float(np.percentile(j_off, 99.0))
     assert metrics["simulated"]["jerk_p99_abs"] == pytest.approx(
         float(np.percentile(j_on, 99.0)), rel=1e-6)
+    _, j_def, _ = _driver_jerk("hwenv-intersection")
+    assert float(np.percentile(j_def, 99.0)) <= target
 
 
 def test_full_scale_run_is_unchanged_by_the_realign_gate() -> None:
