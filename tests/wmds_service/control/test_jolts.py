@@ -92,7 +92,8 @@ BEFORE = {"pi.ki_full_speed_m_s": 0, "mc.spin_damping_n_s_m": 0, "mc.steer_jerk_
 
 
 # the session-6 measures (tire-offset feed-forward, steer-lag correction, crawl misalignment
-# bound; benchmarks/results/jolt_s6.md) switched off: the chain the gate and the steer bound were chosen on
+# bound; benchmarks/results/jolt_s6.md) switched off: the chain the gate and the steer bound
+# were chosen on
 S6_OFF = {"mc.tire_offset_feedforward": 0, "mc.steer_lag_gain": 0.0,
           "mc.crawl_misalign_jerk_m_s3": 0.0}
 
