@@ -358,7 +358,7 @@ def test_jerk_bound_on_intersection_needs_the_realign_gate() -> None:
     """hwenv-intersection (dynCLC), the worst traffic scenario: without the session-6
     measures, measured jerk p99 6.46 m/s^3 with the gate, 14.5 without (the integrators
     gathered the re-alignments' error and released it when the wheels arrived), against
-    2 x reference + 1 = 8.58. With them (the defaults) within the bound, 5.89."""
+    2 x reference + 1 = 8.58. With them (the defaults) 5.89 with the gate, 9.98 without."""
     _, j_on, metrics = _driver_jerk("hwenv-intersection", S6_OFF)
     _, j_off, _ = _driver_jerk("hwenv-intersection", {**S6_OFF, "pi.realign_angle_rad": 0.0})
     target = 2.0 * metrics["reference"]["jerk_p99_abs"] + 1.0
@@ -366,7 +366,8 @@ def test_jerk_bound_on_intersection_needs_the_realign_gate() -> None:
     assert metrics["simulated"]["jerk_p99_abs"] == pytest.approx(
         float(np.percentile(j_on, 99.0)), rel=1e-6)
     _, j_def, _ = _driver_jerk("hwenv-intersection")
-    assert float(np.percentile(j_def, 99.0)) <= target
+    _, j_def_off, _ = _driver_jerk("hwenv-intersection", {"pi.realign_angle_rad": 0.0})
+    assert float(np.percentile(j_def, 99.0)) <= target < float(np.percentile(j_def_off, 99.0))
 
 
 def test_full_scale_run_is_unchanged_by_the_realign_gate() -> None:
