@@ -17,14 +17,12 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+import dask_cluster  # tests/support, on pytest's pythonpath
+import distributed  # noqa: F401  (a dev dependency: without it these tests fail, they do not skip)
 import httpx
 import pytest
 import websockets
-
-pytest.importorskip("distributed")
-
-import dask_cluster  # noqa: E402  (tests/support, on pytest's pythonpath)
-from mcap.reader import make_reader  # noqa: E402
+from mcap.reader import make_reader
 
 pytestmark = pytest.mark.timeout(600)
 

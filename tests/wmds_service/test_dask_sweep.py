@@ -11,16 +11,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import dask_cluster  # tests/support, on pytest's pythonpath
+import distributed  # noqa: F401  (a dev dependency: without it these tests fail, they do not skip)
 import pytest
 
-pytest.importorskip("distributed")
-
-import dask_cluster  # noqa: E402  (tests/support, on pytest's pythonpath)
-
-from wmds_service.errors import InputError  # noqa: E402
-from wmds_service.scaleout.cluster import parse_scheduler  # noqa: E402
-from wmds_service.scaleout.sweep import run_sweep_on_dask  # noqa: E402
-from wmds_service.studies.sweep import expand_grid, run_sweep  # noqa: E402
+from wmds_service.errors import InputError
+from wmds_service.scaleout.cluster import parse_scheduler
+from wmds_service.scaleout.sweep import run_sweep_on_dask
+from wmds_service.studies.sweep import expand_grid, run_sweep
 
 pytestmark = pytest.mark.timeout(600)
 
