@@ -302,7 +302,9 @@ def wheel_command(
                 alpha = solve_slip_angle(c[C.C_ALPHA], f_mag, phi, sgn, c[C.ROOT_TOL],
                                          int(c[C.ROOT_MODE]), c[C.ROOT_STEP],
                                          ws[WS.ALPHA_PREV])
-        if not solved and c[C.TIRE_OFFSET_FF] != 0.0 and fz > 0.0:
+        # (washout on only, like the crawl measures: the full-scale runs of the paper's
+        # comparison keep eq. (8) as it stands; `wmds reproduce` unchanged)
+        if not solved and c[C.TIRE_OFFSET_FF] != 0.0 and c[C.WO_ON] != 0.0 and fz > 0.0:
             shift = tire_offset_slip(tp, c[C.C_ALPHA], fz, speed, sgn)
     w = smoothstep(speed / c[C.V_STAND])
     # force-direction heading (or its opposite), nearer the current angle
@@ -322,11 +324,15 @@ def wheel_command(
         hy = wv * math.sin(theta + a_tot) + wf * math.sin(rho_h) + wh * math.sin(delta_now)
         target = math.atan2(hy, hx)
         j_mis = c[C.MISALIGN_JERK]
-        if j_mis > 0.0 and c[C.WO_ON] != 0.0 and speed > 1e-9:
+        if (j_mis > 0.0 and c[C.WO_ON] != 0.0 and speed > 1e-9
+                and int(c[C.DYNAMIC]) == McMode.DYNAMIC):
             # a wheel rolling at speed v misaligned by e from its velocity heading (plus the
             # slip asked for) builds lateral force at c_alpha v e / sigma: e bounded so that
             # this stays within m j, the bound faded in (smoothstep) over
-            # mc.crawl_misalign_fade_m_s (free at standstill, the target continuous in v)
+            # mc.crawl_misalign_fade_m_s (free at standstill, the target continuous in v).
+            # Dynamic MC only (measured there); on the kinematic MC's predicted heading it
+            # made the crawl worse (hwenv-roundabout kinOLC: RMS yaw-acceleration error
+            # 0.29 -> 1.02 rad/s^2, sumo-right-turn kinOLC jerk p99 7.4 -> 15.0 m/s^3)
             e_max = j_mis * c[C.MASS] * c[C.SIGMA_Y] / (c[C.C_ALPHA] * speed)
             base = theta + a_tot
             dev = wrap_pi(target - base)
@@ -441,11 +447,15 @@ def motion_control_step(
             torque -= spin_damping_torque(c, y_meas, i, vxb - yaw_rate * wy,
                                           vyb + yaw_rate * wx, fz[i])
         u[U.HUB_TORQUE + i] = torque
-        if c[C.STEER_LAG_K] > 0.0 and c[C.WO_ON] != 0.0:
-            # steer-lag correction (washout on only): the servo lags its demand at a crawl
-            # (the bore torque against the turning patch), which leaves slip the demand did
-            # not ask for; the demand plus K times the measured lag, clipped, faded in with
-            # the wheel speed over mc.standstill_speed_m_s
+        if (c[C.STEER_LAG_K] > 0.0 and c[C.WO_ON] != 0.0
+                and int(c[C.DYNAMIC]) == McMode.DYNAMIC):
+            # steer-lag correction (dynamic MC, washout on only): the servo lags its demand
+            # at a crawl (the bore torque against the turning patch), which leaves slip the
+            # demand did not ask for; the demand plus K times the measured lag, clipped,
+            # faded in with the wheel speed over mc.standstill_speed_m_s. Not for the
+            # kinematic MC: its demand is the predicted motion's heading, ahead of the wheel
+            # by design, and the gain on that lead made its steering ring (sumo-reverse-park
+            # kinOLC: steer rate peak 0.41 -> 4.36 rad/s, RMS ax error 0.095 -> 0.173 m/s^2)
             lim = c[C.STEER_LAG_LIM]
             lag = min(max(delta_dem - y_meas[Y.STEER_ANGLE + i], -lim), lim)
             w_roll = smoothstep(math.hypot(vwx, vwy) / c[C.V_STAND])

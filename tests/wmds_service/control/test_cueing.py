@@ -133,13 +133,13 @@ def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams,
     # the test above), but kinOLC is then worse on every urban scenario measured (score +12
     # to +54 %, README), so the default stays. The wheel-spin damping (issue #11, default
     # 2500 N s/m) takes the 25 Hz spin ringing out of the crawl and most of the wander with it.
-    # Measured with the session-6 crawl measures off (the steer-lag correction and the crawl
-    # misalignment bound, benchmarks/results/jolt_s6.md): with them (the defaults) the base
-    # returns either way (final 0.50 of the 11.3-11.4 m peak, 4.4 %, yaw up to 0.24 rad,
-    # steer demand up to 4.2 rad): asserted at the end.
-    s6_off = {"mc.steer_lag_gain": 0.0, "mc.crawl_misalign_jerk_m_s3": 0.0}
+    # The session-6 crawl measures (the steer-lag correction and the crawl misalignment
+    # bound, benchmarks/results/jolt_s6.md) act on the dynamic MC only (session 7): on the
+    # kinematic MC they returned this base (final 4.4 % of the peak) but made the nine traffic
+    # scenarios worse (kinOLC perception score sum 310 -> 343, sumo-right-turn jerk p99 7.4 ->
+    # 20.9 m/s^3), so here the defaults are the chain without them.
     control = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0,
-                                             "mc.spin_damping_n_s_m": spin_damping, **s6_off})
+                                             "mc.spin_damping_n_s_m": spin_damping})
     result = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, control)
     dist = np.hypot(result.states[:, X.POS_X], result.states[:, X.POS_Y])
     steer = np.abs(result.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max()
@@ -159,13 +159,6 @@ def test_kinematic_open_loop_washout_limit_is_the_faded_lead(plant: PlantParams,
         # up to 6.9 rad (still more than a turn: the lead is what is missing)
         assert dist[-1] < 0.25 * dist.max()
         assert 2.0 * math.pi < steer < 4.0 * math.pi
-    on = load_control_params(overrides={"washout.enabled": 1, "tilt.enabled": 0,
-                                        "mc.spin_damping_n_s_m": spin_damping})
-    r_on = simulate(_pulse_reference(duration_s=30.0), SETUPS["kinOLC"], plant, on)
-    d_on = np.hypot(r_on.states[:, X.POS_X], r_on.states[:, X.POS_Y])
-    assert d_on.max() > 5.0 and d_on[-1] < 0.1 * d_on.max()
-    assert np.abs(r_on.states[:, X.PSI]).max() < 0.3
-    assert np.abs(r_on.inputs[:, U.STEER_ANGLE:U.STEER_ANGLE + 3]).max() < 2.0 * math.pi
 
 
 @pytest.mark.parametrize("offsets", ["tire", "removed", "feedforward"])
