@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 PLOT_POINTS = 5000  # samples per line of perception.png
 DPI = 90
+CURVE_BINS = 2000  # blocks per line of many samples (envelope): 2x the widest plot's pixels
 
 FloatArray = NDArray[np.floating]
 
@@ -58,6 +59,23 @@ def _plotted(values: FloatArray) -> FloatArray:
     """An array as the plots take it: float32 (7 significant digits, far finer than a pixel;
     half the bytes that go to the plot process)."""
     return np.asarray(values, dtype=np.float32)
+
+
+def envelope(x: FloatArray, y: FloatArray, bins: int) -> tuple[FloatArray, FloatArray]:
+    """A line of many samples as the points that draw the same at ``bins`` columns: per
+    block of consecutive samples its first, lowest, highest and last one, in their order
+    (at most 4 per block, none twice). Lines narrower than that come back whole."""
+    n = y.shape[0]
+    k = n // bins
+    if k < 8:
+        return x, y
+    m = (n // k) * k
+    blocks = y[:m].reshape(-1, k)
+    base = np.arange(0, m, k)
+    pick = np.stack([base, base + blocks.argmin(axis=1), base + blocks.argmax(axis=1),
+                     base + k - 1], axis=1)
+    idx = np.unique(np.concatenate([pick.reshape(-1), np.arange(m, n)]))  # sorted, once
+    return x[idx], y[idx]
 
 
 def plot_data(result: SimulationResult) -> PlotData:
@@ -144,7 +162,7 @@ def _error_cdf_plot(subplots: Subplots) -> PlotSteps:
     data, path = yield
     for a, r, s in zip(axes, data.reference, data.simulated, strict=True):
         e = np.sort(np.abs(r - s))
-        a.plot(e, np.linspace(0, 100, e.shape[0]))
+        a.plot(*envelope(np.linspace(0, 100, e.shape[0]), e, CURVE_BINS)[::-1])
     fig.suptitle(f"{data.title}: error CDF (eq. 9-11)")
     return _save(fig, path)
 
@@ -159,8 +177,8 @@ def _timeseries_plot(subplots: Subplots) -> PlotSteps:
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, hspace=0.12)
     data, path = yield
     for a, r, s in zip(axes, data.reference, data.simulated, strict=True):
-        a.plot(data.t_s, r, label="reference")
-        a.plot(data.t_s, s, label="simulated", alpha=0.8)
+        a.plot(*envelope(data.t_s, r, CURVE_BINS), label="reference")
+        a.plot(*envelope(data.t_s, s, CURVE_BINS), label="simulated", alpha=0.8)
     axes[0].legend(loc="upper right")
     fig.suptitle(data.title)
     return _save(fig, path)

@@ -103,3 +103,50 @@ def test_frames_built_before_the_data_draw_the_same_pngs(result: SimulationResul
     plotter.result()
     for name in NAMES:
         assert (there / name).read_bytes() == (here / name).read_bytes(), name
+
+
+def test_envelope_keeps_each_blocks_extremes_in_order() -> None:
+    from wmds_service.plots import envelope
+
+    rng = np.random.default_rng(7)
+    n, bins = 60_001, 500
+    x = np.arange(n) * 1e-3
+    y = np.cumsum(rng.normal(size=n))
+    xe, ye = envelope(x, y, bins)
+    k = n // bins
+    assert np.all(np.diff(xe) > 0)  # the samples' own order, none twice
+    assert xe[0] == x[0] and xe[-1] == x[-1]
+    assert xe.shape[0] <= 4 * (n // k) + k
+    kept = set(np.round(xe / 1e-3).astype(int).tolist())
+    for b in range(n // k):  # every block's lowest and highest sample is drawn
+        block = y[b * k:(b + 1) * k]
+        assert b * k + int(block.argmin()) in kept and b * k + int(block.argmax()) in kept
+    assert set(ye.tolist()) <= set(y.tolist())
+    short = np.arange(10.0)
+    assert envelope(short, short, bins)[1] is short  # fewer than 8 samples a block: whole
+
+
+def test_an_envelope_draws_as_the_whole_line() -> None:
+    """A 60 000-sample noisy line at the time plot's size: drawn whole and as its envelope
+    (CURVE_BINS blocks), the two rasters agree but for anti-aliasing."""
+    import io
+
+    from PIL import Image
+
+    from wmds_service.plots import CURVE_BINS, DPI, agg_subplots, envelope
+
+    rng = np.random.default_rng(3)
+    t = np.arange(60_000) * 1e-3
+    y = np.sin(t) + 0.3 * rng.normal(size=t.shape[0]) * (t > 30)
+    rasters = []
+    for line in ((t, y), envelope(t, y, CURVE_BINS)):
+        fig, a = agg_subplots()(figsize=(10, 7 / 3))
+        a.plot(*line)
+        a.set_xlim(0, 60)
+        a.set_ylim(-2.5, 2.5)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI)
+        rasters.append(np.asarray(Image.open(buf).convert("L"), dtype=float))
+    diff = np.abs(rasters[0] - rasters[1])
+    assert float((diff > 64).mean()) < 0.002
+    assert float(diff.mean()) < 1.0

@@ -39,7 +39,6 @@ import math
 import os
 import warnings
 from dataclasses import dataclass, field
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
@@ -455,6 +454,8 @@ def input_digest(name: str) -> str:
     """What a highway-env reference depends on besides the code: the highway-env and
     gymnasium versions (the road networks and traffic come from the environments)."""
     _spec(name)
+    from importlib.metadata import version  # here: 15 ms of every process that imports this
+
     return f"highway-env {version('highway-env')} gymnasium {version('gymnasium')}"
 
 
