@@ -77,6 +77,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def serve_main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``python -m api``: ``serve`` alone."""
+    registry.one_blas_thread()
     parser = argparse.ArgumentParser(prog="python -m api", description="Serve the WMDS API.")
     add_serve_arguments(parser)
     return run_serve(parser.parse_args(argv))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -97,9 +98,21 @@ def dispatch(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None)
         return 3
 
 
+def one_blas_thread() -> None:
+    """One BLAS thread unless the caller chose otherwise; call before numpy is imported.
+
+    The loop is compiled code and its matrices are small, while OpenBLAS's thread pool cost
+    every process ~0.06 s CPU at numpy's import (0.15 vs 0.085 s), and `wmds run`'s
+    processes, the service's and the sweep's workers already share the cores (issue #13:
+    ``wmds run`` median 1.40 -> 1.32 s wall, 2.59 -> 2.41 s CPU over 10 interleaved pairs).
+    """
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 def main(argv: Sequence[str] | None = None, commands: Sequence[Command] = COMMANDS) -> int:
     """Run ``wmds`` with ``commands`` (default: those of this layer, without ``serve``; the
     ``wmds`` console script is ``api.cli:main``)."""
+    one_blas_thread()
     args = list(sys.argv[1:] if argv is None else argv)
     chosen = args[0] if args else None  # the command comes first: `wmds run ...`
     names = {c.name for c in commands}

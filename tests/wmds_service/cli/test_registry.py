@@ -102,3 +102,22 @@ def test_only_the_chosen_commands_arguments_are_built() -> None:
     assert exit_.value.code == 2
     with pytest.raises(AssertionError, match="not chosen"):
         main(["--help"], (cheap, costly))
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("3", "3")])
+def test_the_command_line_runs_numpy_with_one_blas_thread_unless_told(
+        given: str | None, expected: str) -> None:
+    """The registry's main sets ``OPENBLAS_NUM_THREADS=1`` before any command imports numpy
+    (OpenBLAS reads it when it loads), and leaves a value the caller set alone."""
+    import os
+
+    code = ("import sys; from wmds_service.cli.registry import main; "
+            "assert 'numpy' not in sys.modules; "
+            "main(['setups']); import os, numpy; "
+            "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, cwd=ROOT, timeout=120, check=True)
+    assert proc.stdout.strip().splitlines()[-1] == f"{expected} True"
