@@ -37,11 +37,14 @@ def _plot_server(conn: Any) -> None:
     ``("error", traceback)``. End of file (the parent gone or done without plots) ends it."""
     import io
 
-    from wmds_service.plots import DPI, agg_subplots, prepare
+    from wmds_service.startup import imports_uncollected
 
-    fig, a = agg_subplots()(figsize=(1, 1))
-    a.set_xlabel("x")
-    fig.savefig(io.BytesIO(), format="png", dpi=DPI)
+    with imports_uncollected():
+        from wmds_service.plots import DPI, agg_subplots, prepare
+
+        fig, a = agg_subplots()(figsize=(1, 1))
+        a.set_xlabel("x")
+        fig.savefig(io.BytesIO(), format="png", dpi=DPI)
     # while the parent still simulates: the frames (axes, labels, grid) need no data
     prepared = None if conn.poll() else prepare()
     try:

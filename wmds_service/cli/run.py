@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from wmds_service.cli.command import Command, parse_set
 from wmds_service.errors import InputError
+from wmds_service.startup import imports_uncollected
 
 if TYPE_CHECKING:
     from wmds_service.plot_process import PlotProcess
@@ -101,7 +102,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, plotter: PlotProcess | None) -> int:
-    from wmds_service.runner import prepare_job, prepare_trajectory_job, run_job, write_artifacts
+    with imports_uncollected():
+        from wmds_service.runner import (
+            prepare_job,
+            prepare_trajectory_job,
+            run_job,
+            write_artifacts,
+        )
 
     params = parse_set(args.set)
     if args.sumo_config is None:
