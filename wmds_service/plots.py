@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 
 PLOT_POINTS = 5000  # samples per line of perception.png
 DPI = 90
+PNG_LEVEL = 1  # zlib level of the PNGs (below, _save)
 CURVE_BINS = 2000  # blocks per line of many samples (envelope): 2x the widest plot's pixels
 
 FloatArray = NDArray[np.floating]
@@ -275,6 +276,9 @@ def draw_plots(data: PlotData, out_dir: Path,
 def _save(fig: Any, path: Path) -> Path:
     from wmds_service.files import atomic_write
 
+    # zlib level 1 (Pillow's default 6): the encoder's CPU 0.076 -> ~0.03 s for the four
+    # figures, files +10-20 % (216 -> 248 kB beside a 26 MB MCAP); wmds run median 1.16 ->
+    # 1.085 s over 10 interleaved pairs (issue #13)
     with atomic_write(path, "wb", durable=False) as fh:
-        fig.savefig(fh, format="png", dpi=DPI)
+        fig.savefig(fh, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_LEVEL})
     return path
