@@ -170,6 +170,14 @@ def tracking_lag_on(mca: Any) -> bool:
     return mca.tracking_lag == 1 or (mca.tracking_lag == 2 and bool(mca.preview))
 
 
+def jerk_wheels_on(mca: Any) -> bool:
+    """Whether the first stage's jerk bound follows the wheels' direction
+    (``mca.jerk_along_wheels``: 0 never, 1 always, 2 only with preview); only where the
+    split bound of ``mca.jerk_along_force`` is off (that one turns every stage's bound)."""
+    on = mca.jerk_along_wheels == 1 or (mca.jerk_along_wheels == 2 and bool(mca.preview))
+    return on and not jerk_along(mca)
+
+
 def rest_deadband_on(mca: Any) -> bool:
     """Whether the plan carries the rest deadband (``mca.rest_deadband``: 0 never; 1 always;
     2 only with preview, the default, where it was measured to help) with a weight > 0."""
@@ -218,6 +226,7 @@ class MpcStats:
     iterations: list[int] = field(default_factory=list)
     slack_max_m: float = 0.0
     rest_deadband_solves: int = 0
+    wheel_aligned_solves: int = 0  # mca.jerk_along_wheels: first stage along the wheels
 
     def as_dict(self, preview: bool, period_s: float, step_s: float, horizon_n: int,
                 limits: PlatformLimits, solver: str = "osqp") -> dict[str, Any]:
@@ -232,6 +241,7 @@ class MpcStats:
             "iterations_mean": float(np.mean(self.iterations)) if self.iterations else 0.0,
             "hall_slack_max_m": self.slack_max_m,
             "rest_deadband_solves": self.rest_deadband_solves,
+            "wheel_aligned_solves": self.wheel_aligned_solves,
             "accel_limit_m_s2": limits.accel_m_s2, "jerk_limit_m_s3": limits.jerk_m_s3,
         }
 
@@ -540,7 +550,7 @@ class CueingMpc:
                                                          0.0)
         self.backend = BACKENDS[int(m.solver)](self.P, self.q, self.A, self.l, self.u,
                                                self.var_idx, m, solver_factory)
-        self.backend.update_g = self.along
+        self.backend.update_g = self.along or self.wheels
         # with the rest deadband, a second solver on the QP without it (the leading block)
         # plans while the deadband's weight is 0: a moving base's plan is the one before
         self.backend_base = self.backend
@@ -550,7 +560,7 @@ class CueingMpc:
                 sp.csc_matrix(self.P[:zb, :zb]), self.q[:zb].copy(),
                 sp.csc_matrix(self.A[:nb, :zb]), self.l[:nb].copy(), self.u[:nb].copy(),
                 self.var_idx_base, m, solver_factory)
-            self.backend_base.update_g = self.along
+            self.backend_base.update_g = self.along or self.wheels
         self.used: set[int] = set()  # backends that have solved (the first solve is cold)
 
     # ---- QP structure ------------------------------------------------------------------
@@ -746,6 +756,10 @@ class CueingMpc:
         # (mca.jerk_along_force; else the octagon of the crawl bound)
         self.jerk_entries: list[tuple[int, int, int, int, int]] = []  # row col kind comp k
         along = jerk_along(m)
+        self.wheels = jerk_wheels_on(m)
+        self.oct0_rows: list[int] = []
+        self.wheel_rows: list[int] = []
+        self.wheel_entries: list[tuple[int, int, int, int, int]] = []  # row col kind comp k
         self.jerk_rows = np.empty((n, 2 if along else 0), dtype=np.int64)
         for k in range(n):
             for kind in range(2 if along else 0):
@@ -760,6 +774,17 @@ class CueingMpc:
                 r = new_row(-b, b)
                 ent(r, self._ui(k, 0), on[f, 0])
                 ent(r, self._ui(k, 1), on[f, 1])
+                if k == 0:
+                    self.oct0_rows.append(r)
+            # mca.jerk_along_wheels: the first stage's jerk along the wheels' common direction
+            # and across it, coefficients and bounds set per solve (:meth:`_wheel_rows`)
+            for kind in range(2 if (k == 0 and self.wheels) else 0):
+                b = max(lim.jerk_along_m_s3, lim.jerk_m_s3)
+                r = new_row(-b, b)
+                self.wheel_rows.append(r)
+                for comp in range(2):
+                    ent(r, self._ui(k, comp), 1.0)  # placeholder, set per solve
+                    self.wheel_entries.append((r, self._ui(k, comp), kind, comp, k))
             for ax in range(2):
                 ent(new_row(-tc.max_acc_rad_s2, tc.max_acc_rad_s2), self._ui(k, 2 + ax), 1.0)
         # the rest deadband's epigraph: t >= |a| per node and axis (mca.w_rest_l1), the
@@ -831,11 +856,19 @@ class CueingMpc:
         le = np.array([e[2:6] for e in self.lag_entries], dtype=np.int64).reshape(-1, 4)
         self.lag_kind, self.lag_out, self.lag_src, self.lag_stage = le.T
         self.lag_scale = np.array([e[6] * dscale[e[1]] for e in self.lag_entries])
-        self.var_idx = np.concatenate((self.psi_idx, self.lag_idx, self.jerk_idx))
+        self.wheel_idx = positions(self.wheel_entries)  # type: ignore[arg-type]
+        self.wheel_kind = np.array([e[2] for e in self.wheel_entries], dtype=np.int64)
+        self.wheel_comp = np.array([e[3] for e in self.wheel_entries], dtype=np.int64)
+        self.wheel_scale = np.array([dscale[e[1]] for e in self.wheel_entries])
+        self.oct0 = np.array(self.oct0_rows, dtype=np.int64)
+        self.oct0_bound = np.asarray(hi, dtype=np.float64)[self.oct0]  # the crawl octagon
+        self.wheel_r = np.array(self.wheel_rows, dtype=np.int64)
+        self.var_idx = np.concatenate((self.psi_idx, self.lag_idx, self.jerk_idx,
+                                       self.wheel_idx))
         # the same entries in the leading block (the QP without the rest deadband)
         base = a[:self.nrow_base, :self.nz_base]
         self.var_idx_base = np.concatenate([positions(e, base) for e in (  # type: ignore[arg-type]
-            self.psi_entries, self.lag_entries, self.jerk_entries)])
+            self.psi_entries, self.lag_entries, self.jerk_entries, self.wheel_entries)])
 
     # ---- per solve -----------------------------------------------------------------------
     def _state(self, cs: FloatArray, x_true: FloatArray) -> tuple[float, float, float, float,
@@ -971,6 +1004,43 @@ class CueingMpc:
         b[:, 1] = np.where(known, slow, slow / math.sqrt(2.0))
         return -b, b
 
+    def wheel_direction(self, psi: float, x_true: FloatArray) -> FloatArray | None:
+        """The wheels' common rolling direction (earth frame, unit; sign free), or None if
+        they do not share one: every wheel (heading psi + measured steer angle, modulo pi)
+        within ``asin(crawl bound / along bound)`` of their mean, the misalignment at which a
+        jerk at the along bound has the crawl bound across a wheel."""
+        lim = self.limits
+        tol = math.asin(min(1.0, lim.jerk_m_s3 / max(lim.jerk_along_m_s3, lim.jerk_m_s3)))
+        ang = psi + np.asarray(x_true[X.DELTA:X.DELTA + 3], dtype=np.float64)
+        c2 = float(np.mean(np.cos(2.0 * ang)))
+        s2 = float(np.mean(np.sin(2.0 * ang)))
+        mean = 0.5 * math.atan2(s2, c2)  # the mean axis (angles doubled: sign free)
+        dev = np.abs(np.angle(np.exp(2j * (ang - mean)))) / 2.0
+        if float(dev.max()) > tol:
+            return None
+        return np.array([math.cos(mean), math.sin(mean)])
+
+    def _wheel_rows(self, e: FloatArray | None, lo: FloatArray, hi: FloatArray) -> FloatArray:
+        """``mca.jerk_along_wheels``: with the wheels sharing the direction e, the first
+        stage's jerk along e up to the tire's build-up rate (the hub torque changes a force
+        along the wheels, no steering) and across it up to the crawl bound, the octagon opened
+        to the along bound; else the crawl octagon and the two rows open. Sets the bounds,
+        returns the rows' entries (order of ``wheel_entries``)."""
+        lim = self.limits
+        fast = max(lim.jerk_along_m_s3, lim.jerk_m_s3)
+        if e is None:  # the two rows at the along bound, outside the crawl octagon
+            lo[self.oct0], hi[self.oct0] = -self.oct0_bound, self.oct0_bound
+            lo[self.wheel_r], hi[self.wheel_r] = -fast, fast
+            e = np.array([1.0, 0.0])
+        else:
+            self.stats.wheel_aligned_solves += 1
+            scale = fast / lim.jerk_m_s3
+            lo[self.oct0], hi[self.oct0] = -self.oct0_bound * scale, self.oct0_bound * scale
+            b = np.array([fast, lim.jerk_m_s3])
+            lo[self.wheel_r], hi[self.wheel_r] = -b, b
+        coef = np.array([[e[0], e[1]], [-e[1], e[0]]])  # (kind, comp)
+        return coef[self.wheel_kind, self.wheel_comp] * self.wheel_scale
+
     def _observe_start(self, k0: int, sim_f0: FloatArray) -> None:
         if not self.z_started:
             e0 = self.f_veh[k0] - sim_f0
@@ -1020,6 +1090,9 @@ class CueingMpc:
         hi[self.oto_rows] = rhs
         if self.along:
             lo[self.jerk_rows], hi[self.jerk_rows] = self._jerk_bounds(acc)
+        if self.wheels:
+            ax_vals = np.concatenate((ax_vals, self._wheel_rows(
+                self.wheel_direction(psi, x_true), lo, hi)))
         t0 = time.perf_counter()
         c0 = time.thread_time()
         q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \

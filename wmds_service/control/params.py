@@ -162,6 +162,7 @@ class Mca:
     w_classical: float = 1.0
     classical_substep_s: float = 0.02
     jerk_along_force: int = 2
+    jerk_along_wheels: int = 0
     tracking_lag: int = 0
     tracking_lag_max_s: float = 0.5
     rest_deadband: int = 2
@@ -308,6 +309,9 @@ def _validate_mca(m: Mca) -> None:
     if m.jerk_along_force not in (0, 1, 2):
         raise ParameterError("mca.jerk_along_force",
                              "must be 0 (never), 1 (always) or 2 (only without preview)")
+    if m.jerk_along_wheels not in (0, 1, 2):
+        raise ParameterError("mca.jerk_along_wheels",
+                             "must be 0 (never), 1 (always) or 2 (only with preview)")
     if m.tracking_lag not in (0, 1, 2):
         raise ParameterError("mca.tracking_lag",
                              "must be 0 (never), 1 (always) or 2 (only with preview)")
