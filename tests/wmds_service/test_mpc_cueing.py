@@ -249,7 +249,8 @@ def test_both_solvers_give_the_same_optimum() -> None:
         costs.append(0.5 * x @ (p_full @ x) + mpc.q @ x)
         ax = mpc.A @ x  # the constraints of the last update: l <= A x <= u
         a = mpc.A.copy()
-        a.data[mpc.psi_idx] = np.nan  # (heading entries were updated in the solver only)
+        # (the entries set per solve, heading and jerk directions, are in the solver only)
+        a.data[mpc.var_idx] = np.nan
         rows = np.unique(sp.coo_matrix(a).row[np.isnan(sp.coo_matrix(a).data)])
         ok = np.setdiff1d(np.arange(ax.shape[0]), rows)
         assert np.all(ax[ok] >= mpc.l[ok] - 1e-4) and np.all(ax[ok] <= mpc.u[ok] + 1e-4)
@@ -337,14 +338,15 @@ def test_jerk_bound_along_and_across_the_force(setting: int, preview: str, along
     with a lateral 1 m/s^2 onset: with mca.jerk_along_force the plan may change the force
     along its direction at the tire's rate (13.5 m/s^3) but turns it at most at the MC's crawl
     bound (2 m/s^3); without it, the crawl bound holds both ways (octagon). Setting 2: only
-    without preview."""
+    without preview. (mca.jerk_along_wheels off: the wheels at 0 point along x, which would
+    open the first stages along x; test_mpc_jerk_wheels.py)"""
     from wmds_service.control.layout import CS
     from wmds_service.control.mpc import CueingMpc, vehicle_specific_force
     from wmds_service.simulation import reference_array
 
     n = int(4.0 / DT) + 1
     ref = reference(np.full(n, -3.0), np.full(n, 1.0))
-    c = control(mode="mpc", jerk_along_force=setting, preview=preview)
+    c = control(mode="mpc", jerk_along_force=setting, preview=preview, jerk_along_wheels=0)
     mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
     mpc.a_cmd[:] = (1.5, 0.0)
     mpc.fill(0, mpc.period, np.zeros(CS.N), np.zeros(X.N))

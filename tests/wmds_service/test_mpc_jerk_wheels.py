@@ -90,3 +90,36 @@ def test_wheels_pointing_apart_keep_the_crawl_octagon() -> None:
 def test_the_setting_is_checked() -> None:
     with pytest.raises(ParameterError):
         load_control_params(overrides={"mca.jerk_along_wheels": 3})
+
+
+def test_a_moving_base_keeps_the_crawl_octagon() -> None:
+    """Above mca.jerk_wheels_max_speed_m_s (the crawl band) the wheels follow the velocity
+    and the bound is not opened, aligned or not."""
+    ref = braking()
+    c = load_control_params(overrides={"mca.mode": "mpc", "mca.jerk_along_wheels": 1})
+    mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
+    cs = np.zeros(CS.N)
+    cs[CS.VX_EST] = 2.0 * c.mca.jerk_wheels_max_speed_m_s
+    mpc.fill(0, mpc.period, cs, np.zeros(X.N))
+    assert mpc.stats.solved == 1 and mpc.plan is not None
+    assert mpc.stats.wheel_aligned_solves == 0
+    ui = mpc._ui(0, 0)
+    assert float(np.hypot(*mpc.plan[ui:ui + 2])) <= mpc.limits.jerk_m_s3 * (1.0 + 1e-3)
+
+
+def test_the_later_stages_keep_the_crawl_octagon() -> None:
+    """Only the first mca.jerk_wheels_stages stages are opened: the next one stays inside
+    the crawl bound."""
+    mpc, _ = _first_jerk(1, (0.0, 0.0, 0.0))
+    k = mpc.wheel_stages
+    assert 0 < k < mpc.n
+    ui = mpc._ui(k, 0)
+    assert float(np.hypot(*mpc.plan[ui:ui + 2])) <= mpc.limits.jerk_m_s3 * (1.0 + 1e-3)
+
+
+def test_by_default_only_with_preview() -> None:
+    ref = braking()
+    for preview, on in ((1, True), (0, False)):
+        c = load_control_params(overrides={"mca.mode": "mpc", "mca.preview": preview})
+        mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
+        assert mpc.wheels is on

@@ -760,6 +760,9 @@ class CueingMpc:
         self.oct0_rows: list[int] = []
         self.wheel_rows: list[int] = []
         self.wheel_entries: list[tuple[int, int, int, int, int]] = []  # row col kind comp k
+        nw = (n if m.jerk_wheels_stages == 0 else min(n, m.jerk_wheels_stages)) \
+            if self.wheels else 0
+        self.wheel_stages = nw
         self.jerk_rows = np.empty((n, 2 if along else 0), dtype=np.int64)
         for k in range(n):
             for kind in range(2 if along else 0):
@@ -774,11 +777,11 @@ class CueingMpc:
                 r = new_row(-b, b)
                 ent(r, self._ui(k, 0), on[f, 0])
                 ent(r, self._ui(k, 1), on[f, 1])
-                if k == 0:
+                if k < nw:
                     self.oct0_rows.append(r)
-            # mca.jerk_along_wheels: the first stage's jerk along the wheels' common direction
-            # and across it, coefficients and bounds set per solve (:meth:`_wheel_rows`)
-            for kind in range(2 if (k == 0 and self.wheels) else 0):
+            # mca.jerk_along_wheels: the jerk of the first nw stages along the wheels' common
+            # direction and across it, coefficients and bounds set per solve (:meth:`_wheel_rows`)
+            for kind in range(2 if k < nw else 0):
                 b = max(lim.jerk_along_m_s3, lim.jerk_m_s3)
                 r = new_row(-b, b)
                 self.wheel_rows.append(r)
@@ -1036,7 +1039,7 @@ class CueingMpc:
             self.stats.wheel_aligned_solves += 1
             scale = fast / lim.jerk_m_s3
             lo[self.oct0], hi[self.oct0] = -self.oct0_bound * scale, self.oct0_bound * scale
-            b = np.array([fast, lim.jerk_m_s3])
+            b = np.tile(np.array([fast, lim.jerk_m_s3]), self.wheel_stages)
             lo[self.wheel_r], hi[self.wheel_r] = -b, b
         coef = np.array([[e[0], e[1]], [-e[1], e[0]]])  # (kind, comp)
         return coef[self.wheel_kind, self.wheel_comp] * self.wheel_scale
@@ -1090,9 +1093,11 @@ class CueingMpc:
         hi[self.oto_rows] = rhs
         if self.along:
             lo[self.jerk_rows], hi[self.jerk_rows] = self._jerk_bounds(acc)
-        if self.wheels:
+        if self.wheels:  # only while the base crawls (mca.jerk_wheels_max_speed_m_s)
+            vmax = self.control.mca.jerk_wheels_max_speed_m_s
+            slow = vmax <= 0.0 or math.hypot(vx, vy) < vmax
             ax_vals = np.concatenate((ax_vals, self._wheel_rows(
-                self.wheel_direction(psi, x_true), lo, hi)))
+                self.wheel_direction(psi, x_true) if slow else None, lo, hi)))
         t0 = time.perf_counter()
         c0 = time.thread_time()
         q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \

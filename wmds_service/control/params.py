@@ -162,7 +162,9 @@ class Mca:
     w_classical: float = 1.0
     classical_substep_s: float = 0.02
     jerk_along_force: int = 2
-    jerk_along_wheels: int = 0
+    jerk_along_wheels: int = 2
+    jerk_wheels_stages: int = 2
+    jerk_wheels_max_speed_m_s: float = 0.3
     tracking_lag: int = 0
     tracking_lag_max_s: float = 0.5
     rest_deadband: int = 2
@@ -312,6 +314,12 @@ def _validate_mca(m: Mca) -> None:
     if m.jerk_along_wheels not in (0, 1, 2):
         raise ParameterError("mca.jerk_along_wheels",
                              "must be 0 (never), 1 (always) or 2 (only with preview)")
+    if m.jerk_wheels_stages < 0:
+        raise ParameterError("mca.jerk_wheels_stages",
+                             f"must be >= 0 (0: every stage), got {m.jerk_wheels_stages}")
+    if m.jerk_wheels_max_speed_m_s < 0:
+        raise ParameterError("mca.jerk_wheels_max_speed_m_s",
+                             f"must be >= 0 (0: any speed), got {m.jerk_wheels_max_speed_m_s}")
     if m.tracking_lag not in (0, 1, 2):
         raise ParameterError("mca.tracking_lag",
                              "must be 0 (never), 1 (always) or 2 (only with preview)")
