@@ -29,7 +29,10 @@ Formulation (N stages of lengths ``h_k``: the first ``mca.step_s``, growing by
 * constraints: the hall (circle: an inscribed ``hall_faces``-gon; rectangle: its 4 sides) less
   ``hall_margin_m``, softened by one slack per stage; |a| and |j| in an inscribed octagon of the
   platform limits (:func:`platform_limits`); |theta| <= tilt.max_angle_rad, |w| <=
-  tilt.max_rate_rad_s, |u| <= tilt.max_acc_rad_s2 per axis (paper §3.1 thresholds).
+  tilt.max_rate_rad_s, |u| <= tilt.max_acc_rad_s2 per axis (paper §3.1 thresholds). With
+  ``mca.jerk_along_wheels`` (with preview, by default) a crawling base whose wheels point one
+  way may change its force along them at the tire's build-up rate in the first
+  ``mca.jerk_wheels_stages`` stages (:meth:`CueingMpc.wheel_direction`, ``_wheel_rows``).
 
 Without preview the vehicle's current specific force is predicted to decay
 (``mca.prediction_decay_s``), and its change since the solve is passed through per step
