@@ -31,7 +31,8 @@ Formulation (N stages of lengths ``h_k``: the first ``mca.step_s``, growing by
   platform limits (:func:`platform_limits`); |theta| <= tilt.max_angle_rad, |w| <=
   tilt.max_rate_rad_s, |u| <= tilt.max_acc_rad_s2 per axis (paper §3.1 thresholds).
 
-Without preview the vehicle's current specific force is predicted to decay
+Without preview the vehicle's current specific force, plus its rate over the last solve period
+carried for ``mca.prediction_trend_s`` (the onset in progress), is predicted to decay
 (``mca.prediction_decay_s``), and its change since the solve is passed through per step
 (``mca.onset_passthrough``, :meth:`CueingMpc._pass_onset`). And the plan is held near what
 the classical MCA would command for that prediction (:func:`classical_rollout`): a cost
@@ -865,8 +866,17 @@ class CueingMpc:
         tau = self.control.mca.prediction_decay_s
         t = (self.offsets[:-1] + 0.5 * self.steps) * self.dt
         decay = np.exp(-t / tau) if tau > 0 else np.ones(self.n)
-        f = self.f_veh[min(k0, kmax - 1)][None, :] * decay[:, None]
-        r = self.yaw_rate[min(k0, kmax - 1)]
+        kc = min(k0, kmax - 1)
+        f0 = self.f_veh[kc][None, :]
+        tr = self.control.mca.prediction_trend_s
+        kb = max(0, kc - self.period)
+        if tr > 0.0 and kc > kb:
+            # the onset in progress goes on: the force's rate over the last solve period
+            # (causal), carried with the saturation time tr, then the whole decays
+            rate = (self.f_veh[kc] - self.f_veh[kb]) / ((kc - kb) * self.dt)
+            f0 = f0 + rate[None, :] * (tr * (1.0 - np.exp(-t / tr)))[:, None]
+        f = f0 * decay[:, None]
+        r = self.yaw_rate[kc]
         heading = psi + (r * tau * (1.0 - decay) if tau > 0 else r * t)
         return f, heading
 

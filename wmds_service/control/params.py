@@ -157,7 +157,8 @@ class Mca:
     step_s: float = 0.1
     stage_growth: float = 1.5
     horizon_s: float = 3.0
-    prediction_decay_s: float = 1.0
+    prediction_decay_s: float = 1.5
+    prediction_trend_s: float = 0.5
     onset_passthrough: int = 1
     w_classical: float = 1.0
     classical_substep_s: float = 0.02
@@ -298,6 +299,8 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.mode", "must be classical (0) or mpc (1)", tuple(MCA_MODES))
     if m.preview not in (0, 1):
         raise ParameterError("mca.preview", "must be 0/false or 1/true")
+    if m.prediction_trend_s < 0:
+        raise ParameterError("mca.prediction_trend_s", f"must be >= 0, got {m.prediction_trend_s}")
     if m.onset_passthrough not in (0, 1):
         raise ParameterError("mca.onset_passthrough", "must be 0 (off) or 1 (on)")
     if m.w_classical < 0:
