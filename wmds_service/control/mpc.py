@@ -189,6 +189,12 @@ def rest_deadband_on(mca: Any) -> bool:
     return on and mca.w_rest_l1 > 0.0
 
 
+def canal_on(mca: Any) -> bool:
+    """Whether the QP carries the canals' long lag per tilt axis (``mca.canal_model``: 0
+    never, the default; 1 always; 2 only with preview)."""
+    return mca.canal_model == 1 or (mca.canal_model == 2 and bool(mca.preview))
+
+
 def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:
     """Loop steps per MPC stage: the first ``mca.step_s``, each next one ``mca.stage_growth``
     times longer (rounded to whole steps), until ``mca.horizon_s`` is covered; a remainder
@@ -533,6 +539,15 @@ class CueingMpc:
         # the base's tracking lag in the prediction (mca.tracking_lag; :meth:`_lag_values`)
         self.lag = tracking_lag_on(m)
         self.nx = NX + 2 if self.lag else NX
+        # the canals' long lag per tilt axis (mca.canal_model): states after the others
+        self.canal = canal_on(m)
+        self.icx = self.nx  # index of the canal state (tilt_x, tilt_y) when on
+        if self.canal:
+            self.nx += 2
+        # canal.tau_l of the tilt axes: tilt_x renders ax (pitch), tilt_y ay (roll)
+        self.tau_canal = (perc.canal.tau_l_pitch_s, perc.canal.tau_l_roll_s)
+        self.xc = np.zeros(2)  # the canal long-lag state of the applied tilt rates
+        self.tilt_last: FloatArray | None = None  # tilt at the last observed step
         self.sigma_m = control.mc.low_speed_m_s / self.limits.force_rate_1_s  # sigma_alpha
         self.a_meas = np.zeros(2)  # the base's acceleration at the last step, earth frame
         # without preview: a cost on the deviation from what the classical MCA would command
@@ -577,15 +592,21 @@ class CueingMpc:
     def _si(self, k: int) -> int:  # k = 1..N
         return (self.n + 1) * self.nx + self.n * NU + (k - 1)
 
-    def _ti(self, k: int, ax: int) -> int:  # k = 1..N: |a_ax| at node k (mca.w_rest_l1)
+    def _ci(self, k: int, ax: int) -> int:  # k = 1..N: canal hinge slack (mca.w_canal_hinge)
         return (self.n + 1) * self.nx + self.n * NU + self.n + 2 * (k - 1) + ax
+
+    def _ti(self, k: int, ax: int) -> int:  # k = 1..N: |a_ax| at node k (mca.w_rest_l1)
+        return (self.n + 1) * self.nx + self.n * NU + self.n + self.nhinge \
+            + 2 * (k - 1) + ax
 
     def _build(self, sp: Any) -> None:
         n, hs, c = self.n, self.hs, self.control
         m = c.mca
         g = GRAVITY_M_S2
         self.l1 = rest_deadband_on(m)
-        nz = (n + 1) * self.nx + n * NU + n + (2 * n if self.l1 else 0)
+        self.hinge = self.canal and m.w_canal_hinge > 0.0
+        self.nhinge = 2 * n if self.hinge else 0
+        nz = (n + 1) * self.nx + n * NU + n + self.nhinge + (2 * n if self.l1 else 0)
         self.nz = nz
         # ---- cost
         pr: list[int] = []
@@ -607,8 +628,12 @@ class CueingMpc:
                     for b_ in range(2):
                         pcost(self._xi(k, base + a_), self._xi(k, base + b_),
                               2.0 * w * co[a_] * co[b_])
-                pcost(self._xi(k, IW + ax), self._xi(k, IW + ax),
-                      2.0 * h * m.w_tilt_rate / self.thr_rate[ax] ** 2)
+                wr = 2.0 * h * m.w_tilt_rate / self.thr_rate[ax] ** 2
+                pcost(self._xi(k, IW + ax), self._xi(k, IW + ax), wr)
+                if self.canal and m.canal_quadratic:  # on the perceived rate (w - x)^2
+                    ic = self._xi(k, self.icx + ax)
+                    pcost(self._xi(k, IW + ax), ic, -wr)
+                    pcost(ic, ic, wr)
                 pcost(self._xi(k, ITH + ax), self._xi(k, ITH + ax), 2.0 * h * m.w_tilt)
                 wp = h * m.w_position_1_m2 + (m.w_terminal_position_1_m2 if k == n else 0.0)
                 wv = h * m.w_velocity_s2_m2 + (m.w_terminal_velocity_s2_m2 if k == n else 0.0)
@@ -637,6 +662,8 @@ class CueingMpc:
         self.q = np.zeros(nz)
         for k in range(1, n + 1):
             self.q[self._si(k)] = m.w_slack_1_m2
+            for ax in range(2 if self.hinge else 0):
+                self.q[self._ci(k, ax)] = m.w_canal_hinge * float(hs[k - 1]) / self.thr_rate[ax]
         # ---- constraints
         ar: list[int] = []
         ac: list[int] = []
@@ -729,6 +756,16 @@ class CueingMpc:
                     for src in range(2):
                         ent(r, base_col + src, 1.0)  # placeholder, set per solve
                         self.lag_entries.append((r, base_col + src, kind, comp, src, k, 1.0))
+            # the canal's long lag, exact for w + u t over the stage:
+            # x+ = E x + (1 - E) w + (h - tau (1 - E)) u, E = exp(-h / tau)
+            for ax in range(2 if self.canal else 0):
+                tau = self.tau_canal[ax]
+                ee = math.exp(-h / tau)
+                r = new_row(0.0, 0.0)
+                ent(r, x1 + self.icx + ax, -1.0)
+                ent(r, x0 + self.icx + ax, ee)
+                ent(r, x0 + IW + ax, 1.0 - ee)
+                ent(r, u0 + 2 + ax, h - tau * (1.0 - ee))
         # the rows of the otolith equations, for the reference term
         self.oto_rows = np.array([[self.rows_dyn + k * self.nx + 10 + a for a in range(4)]
                                   for k in range(n)])
@@ -755,6 +792,16 @@ class CueingMpc:
             for ax in range(2):
                 ent(new_row(-tc.max_angle_rad, tc.max_angle_rad), self._xi(k, ITH + ax), 1.0)
                 ent(new_row(-tc.max_rate_rad_s, tc.max_rate_rad_s), self._xi(k, IW + ax), 1.0)
+            # the canal hinge: sigma >= |w - x| - fraction thr, sigma >= 0
+            for ax in range(2 if self.hinge else 0):
+                b = m.canal_hinge_fraction * self.thr_rate[ax]
+                ci = self._ci(k, ax)
+                for sgn in (1.0, -1.0):
+                    r = new_row(-b, inf)
+                    ent(r, ci, 1.0)
+                    ent(r, self._xi(k, IW + ax), sgn)
+                    ent(r, self._xi(k, self.icx + ax), -sgn)
+                ent(new_row(0.0, inf), ci, 1.0)
         # jerk: along the force direction of each stage (from the previous plan) and across
         # it, the coefficients set per solve (:meth:`_jerk_rows`)
         # (mca.jerk_along_force; else the octagon of the crawl bound)
@@ -816,12 +863,16 @@ class CueingMpc:
         typical[IZX:IZX + 2] = typical[IZY:IZY + 2] = (1.0, 3.5)
         if self.lag:
             typical[IAA:IAA + 2] = lim.accel_m_s2
+        if self.canal:
+            typical[self.icx:self.icx + 2] = tc.max_rate_rad_s
         dscale = np.ones(nz)
         for k in range(n + 1):
             dscale[self._xi(k, 0):self._xi(k, 0) + self.nx] = typical
         for k in range(n):
             dscale[self._ui(k, 0):self._ui(k, 0) + 2] = lim.jerk_m_s3
             dscale[self._ui(k, 2):self._ui(k, 2) + 2] = tc.max_acc_rad_s2
+        if self.hinge:
+            dscale[self._ci(1, 0):self._ci(n, 1) + 1] = tc.max_rate_rad_s
         if self.l1:
             dscale[self._ti(1, 0):self._ti(n, 1) + 1] = lim.accel_m_s2
             self.l1_idx = np.arange(self._ti(1, 0), self._ti(n, 1) + 1)
@@ -1083,7 +1134,8 @@ class CueingMpc:
         w = np.array([cs[CS.TILT_X_RATE], cs[CS.TILT_Y_RATE]])
         x0 = np.array([px, py, vx, vy, self.a_cmd[0], self.a_cmd[1], th[0], th[1], w[0], w[1],
                        self.z[0, 0], self.z[0, 1], self.z[1, 0], self.z[1, 1]]
-                      + ([self.a_meas[0], self.a_meas[1]] if self.lag else []))
+                      + ([self.a_meas[0], self.a_meas[1]] if self.lag else [])
+                      + ([self.xc[0], self.xc[1]] if self.canal else []))
         f, heading = self._prediction(k0, psi)
         cps, sps = np.cos(heading), np.sin(heading)
         # R(-psi): row 0 (x) = [c, s], row 1 (y) = [-s, c]; kind = axis * 2 + source
@@ -1205,6 +1257,17 @@ class CueingMpc:
             e = np.ascontiguousarray(self.f_veh[k0:k1, ax] - sim)
             _run_model(self.oto_dt.ad, self.oto_dt.bd, self.oto_dt.c, e, self.z[ax], scratch,
                        out)
+        if self.canal:  # the canals' long lag over the applied tilt rates (per step)
+            tilt = np.column_stack((ds[:, D.TILT_X], ds[:, D.TILT_Y])).astype(np.float64)
+            prev = tilt[:1] if self.tilt_last is None else self.tilt_last[None, :]
+            rates = np.diff(np.vstack((prev, tilt)), axis=0) / self.dt
+            for ax in range(2):
+                ee = math.exp(-self.dt / self.tau_canal[ax])
+                xc = float(self.xc[ax])
+                for wv in rates[:, ax]:
+                    xc = ee * xc + (1.0 - ee) * float(wv)
+                self.xc[ax] = xc
+            self.tilt_last = tilt[-1].copy()
         if self.lag:  # the delivered acceleration (the last 5 ms), earth frame
             axm = float(np.mean(ys[-5:, Y.AX_TRUE]))
             aym = float(np.mean(ys[-5:, Y.AY_TRUE]))

@@ -171,6 +171,10 @@ class Mca:
     rest_deadband: int = 2
     w_rest_l1: float = 30.0
     rest_speed_m_s: float = 0.05
+    canal_model: int = 0
+    w_canal_hinge: float = 0.0
+    canal_hinge_fraction: float = 1.0
+    canal_quadratic: int = 0
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
     hall_y_m: float = 0.0
@@ -336,6 +340,16 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.w_rest_l1", f"must be >= 0, got {m.w_rest_l1}")
     if m.rest_speed_m_s <= 0:
         raise ParameterError("mca.rest_speed_m_s", f"must be > 0, got {m.rest_speed_m_s}")
+    if m.canal_model not in (0, 1, 2):
+        raise ParameterError("mca.canal_model",
+                             "must be 0 (never), 1 (always) or 2 (only with preview)")
+    if m.w_canal_hinge < 0:
+        raise ParameterError("mca.w_canal_hinge", f"must be >= 0, got {m.w_canal_hinge}")
+    if m.canal_hinge_fraction <= 0:
+        raise ParameterError("mca.canal_hinge_fraction",
+                             f"must be > 0, got {m.canal_hinge_fraction}")
+    if m.canal_quadratic not in (0, 1):
+        raise ParameterError("mca.canal_quadratic", "must be 0 or 1")
     if m.solver not in MPC_SOLVERS.values():
         raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
