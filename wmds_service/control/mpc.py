@@ -593,7 +593,9 @@ class CueingMpc:
         return (self.n + 1) * self.nx + self.n * NU + (k - 1)
 
     def _ci(self, k: int, ax: int) -> int:  # k = 1..N: canal hinge slack (mca.w_canal_hinge)
-        return (self.n + 1) * self.nx + self.n * NU + self.n + 2 * (k - 1) + ax
+        na = len(self.hinge_axes)
+        return (self.n + 1) * self.nx + self.n * NU + self.n + na * (k - 1) \
+            + self.hinge_axes.index(ax)
 
     def _ti(self, k: int, ax: int) -> int:  # k = 1..N: |a_ax| at node k (mca.w_rest_l1)
         return (self.n + 1) * self.nx + self.n * NU + self.n + self.nhinge \
@@ -604,8 +606,12 @@ class CueingMpc:
         m = c.mca
         g = GRAVITY_M_S2
         self.l1 = rest_deadband_on(m)
-        self.hinge = self.canal and m.w_canal_hinge > 0.0
-        self.nhinge = 2 * n if self.hinge else 0
+        # hinge weights per tilt axis: tilt_x (pitch) mca.w_canal_hinge, tilt_y (roll)
+        # mca.w_canal_hinge_roll; slack variables only for the axes with a weight
+        self.hinge_w = (float(m.w_canal_hinge), float(m.w_canal_hinge_roll))
+        self.hinge_axes = [ax for ax in range(2) if self.canal and self.hinge_w[ax] > 0.0]
+        self.hinge = bool(self.hinge_axes)
+        self.nhinge = n * len(self.hinge_axes)
         nz = (n + 1) * self.nx + n * NU + n + self.nhinge + (2 * n if self.l1 else 0)
         self.nz = nz
         # ---- cost
@@ -662,8 +668,9 @@ class CueingMpc:
         self.q = np.zeros(nz)
         for k in range(1, n + 1):
             self.q[self._si(k)] = m.w_slack_1_m2
-            for ax in range(2 if self.hinge else 0):
-                self.q[self._ci(k, ax)] = m.w_canal_hinge * float(hs[k - 1]) / self.thr_rate[ax]
+            for ax in self.hinge_axes:
+                self.q[self._ci(k, ax)] = self.hinge_w[ax] * float(hs[k - 1]) \
+                    / self.thr_rate[ax]
         # ---- constraints
         ar: list[int] = []
         ac: list[int] = []
@@ -793,7 +800,7 @@ class CueingMpc:
                 ent(new_row(-tc.max_angle_rad, tc.max_angle_rad), self._xi(k, ITH + ax), 1.0)
                 ent(new_row(-tc.max_rate_rad_s, tc.max_rate_rad_s), self._xi(k, IW + ax), 1.0)
             # the canal hinge: sigma >= |w - x| - fraction thr, sigma >= 0
-            for ax in range(2 if self.hinge else 0):
+            for ax in self.hinge_axes:
                 b = m.canal_hinge_fraction * self.thr_rate[ax]
                 ci = self._ci(k, ax)
                 for sgn in (1.0, -1.0):
@@ -872,7 +879,9 @@ class CueingMpc:
             dscale[self._ui(k, 0):self._ui(k, 0) + 2] = lim.jerk_m_s3
             dscale[self._ui(k, 2):self._ui(k, 2) + 2] = tc.max_acc_rad_s2
         if self.hinge:
-            dscale[self._ci(1, 0):self._ci(n, 1) + 1] = tc.max_rate_rad_s
+            self.hinge_idx = np.arange(self._ci(1, self.hinge_axes[0]),
+                                       self._ci(n, self.hinge_axes[-1]) + 1)
+            dscale[self.hinge_idx] = tc.max_rate_rad_s
         if self.l1:
             dscale[self._ti(1, 0):self._ti(n, 1) + 1] = lim.accel_m_s2
             self.l1_idx = np.arange(self._ti(1, 0), self._ti(n, 1) + 1)
@@ -1168,6 +1177,12 @@ class CueingMpc:
         q = self._classical_q(f, heading, np.array([px, py]), np.array([vx, vy]), th, w) \
             if self.w_cls > 0.0 else None
         backend, nz, nr = self.backend, self.nz, lo.shape[0]
+        gate_v = self.control.mca.canal_hinge_speed_m_s
+        if self.hinge and gate_v > 0.0:  # the hinge fades in from gate_v to 2 gate_v
+            gate = min(1.0, max(0.0, math.hypot(vx, vy) / gate_v - 1.0))
+            if q is None:
+                q = self.q0.copy()
+            q[self.hinge_idx] = gate * self.q0[self.hinge_idx]
         if self.l1 and self.rest_weight(vx, vy) > 0.0:  # the rest deadband: its linear cost
             if q is None:
                 q = self.q0.copy()

@@ -174,6 +174,8 @@ class Mca:
     canal_model: int = 0
     w_canal_hinge: float = 0.0
     canal_hinge_fraction: float = 1.0
+    w_canal_hinge_roll: float = 0.0
+    canal_hinge_speed_m_s: float = 0.0
     canal_quadratic: int = 0
     hall_radius_m: float = 10.0
     hall_x_m: float = 0.0
@@ -345,6 +347,11 @@ def _validate_mca(m: Mca) -> None:
                              "must be 0 (never), 1 (always) or 2 (only with preview)")
     if m.w_canal_hinge < 0:
         raise ParameterError("mca.w_canal_hinge", f"must be >= 0, got {m.w_canal_hinge}")
+    if m.w_canal_hinge_roll < 0:
+        raise ParameterError("mca.w_canal_hinge_roll", f"must be >= 0, got {m.w_canal_hinge_roll}")
+    if m.canal_hinge_speed_m_s < 0:
+        raise ParameterError("mca.canal_hinge_speed_m_s",
+                             f"must be >= 0, got {m.canal_hinge_speed_m_s}")
     if m.canal_hinge_fraction <= 0:
         raise ParameterError("mca.canal_hinge_fraction",
                              f"must be > 0, got {m.canal_hinge_fraction}")
