@@ -92,7 +92,7 @@ def test_the_hinge_cuts_the_perceived_tilt_rate_over_its_start() -> None:
     0.9 thr, summed over the nodes (s), is less than half, each slack is that excess, and the
     canal state is the same whatever the hinge (it is what the canal makes of the rate)."""
     hinge = {**HINGE, "mca.w_canal_hinge": 30.0}
-    mpc0, n0 = _plan({"mca.canal_model": 2})
+    mpc0, n0 = _plan({"mca.canal_model": 2, "mca.w_canal_hinge": 0.0})
     mpc1, n1 = _plan(hinge)
     assert not mpc0.hinge and mpc1.hinge and mpc1.hinge_axes == [0]
 
@@ -108,7 +108,7 @@ def test_the_hinge_cuts_the_perceived_tilt_rate_over_its_start() -> None:
 
 
 def test_without_preview_canal_model_2_leaves_the_plan_as_it_was() -> None:
-    _, n0 = _plan({}, preview=0)
+    _, n0 = _plan({"mca.canal_model": 0}, preview=0)
     mpc, n1 = _plan(HINGE, preview=0)
     assert not mpc.canal and not mpc.hinge
     assert np.array_equal(n0, n1)

@@ -171,9 +171,9 @@ class Mca:
     rest_deadband: int = 2
     w_rest_l1: float = 30.0
     rest_speed_m_s: float = 0.05
-    canal_model: int = 0
-    w_canal_hinge: float = 0.0
-    canal_hinge_fraction: float = 1.0
+    canal_model: int = 2
+    w_canal_hinge: float = 15.0
+    canal_hinge_fraction: float = 0.85
     w_canal_hinge_roll: float = 0.0
     canal_hinge_speed_m_s: float = 0.0
     canal_quadratic: int = 0
