@@ -120,7 +120,9 @@ def test_the_setting_and_the_qp_without_it(mode: int, preview: int, weight: floa
                                        "mca.rest_deadband": mode, "mca.w_rest_l1": weight})
     mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
     assert mpc.l1 is on
-    assert mpc.nz == (mpc.n + 1) * mpc.nx + mpc.n * 4 + mpc.n + (2 * mpc.n if on else 0)
+    # (plus the canal hinge's slacks, mca.w_canal_hinge, before the deadband's variables)
+    assert mpc.nz == (mpc.n + 1) * mpc.nx + mpc.n * 4 + mpc.n + mpc.nhinge \
+        + (2 * mpc.n if on else 0)
     assert load_control_params().mca.rest_deadband == 2
 
 

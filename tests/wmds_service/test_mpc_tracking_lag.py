@@ -81,7 +81,7 @@ def test_lag_rows_are_the_exact_lagged_ramp(tau: float) -> None:
     RK4 integration of the lag on every stage (end value and stage average turned into the
     platform frame)."""
     mpc = _mpc(1)
-    assert mpc.nx == NX + 2
+    assert mpc.nx == NX + 2 + (2 if mpc.canal else 0)  # (+ the canal states, mca.canal_model)
     rng = np.random.default_rng(3)
     heading = rng.uniform(-1.0, 1.0, mpc.n)
     e = np.array([math.cos(0.7), math.sin(0.7)])
@@ -143,7 +143,7 @@ def test_the_setting_chooses_where_the_lag_is_modelled(setting: int | None, prev
     ref = reference(-1.0, 0.0, 1.0)
     mpc = CueingMpc(reference_array(ref), vehicle_specific_force(ref), PLANT, c)
     assert tracking_lag_on(c.mca) is on and mpc.lag is on
-    assert mpc.nx == (NX + 2 if on else NX)
+    assert mpc.nx == (NX + 2 if on else NX) + (2 if mpc.canal else 0)
 
 
 def test_without_lag_the_plan_is_the_one_without_the_states() -> None:
