@@ -25,7 +25,11 @@ Formulation (N stages of lengths ``h_k``: the first ``mca.step_s``, growing by
   so the model is linear time-varying and only these coefficients change between solves;
 * cost (per stage, times h_k): w_perceived (C z)^2 / thr^2 per axis, w_tilt_rate w^2 / thr^2
   (roll, pitch), w_tilt |theta|^2, washout w_p |p|^2 + w_v |v|^2, terminal W_p |p_N|^2 +
-  W_v |v_N|^2, w_j |j|^2, w_u |u|^2, the hall slack w_s (s + s^2);
+  W_v |v_N|^2, w_j |j|^2, w_u |u|^2, the hall slack w_s (s + s^2); with preview
+  (``mca.canal_model``, default 2) one more state per tilt axis, the canal's long lag
+  ``x' = (w - x) / tau_l``, and a hinge ``w_canal_hinge h sigma / thr`` with
+  ``sigma >= |w - x| - canal_hinge_fraction thr`` on the pitch axis: the perceived tilt rate
+  over the threshold is what the false-cue metric counts;
 * constraints: the hall (circle: an inscribed ``hall_faces``-gon; rectangle: its 4 sides) less
   ``hall_margin_m``, softened by one slack per stage; |a| and |j| in an inscribed octagon of the
   platform limits (:func:`platform_limits`); |theta| <= tilt.max_angle_rad, |w| <=
