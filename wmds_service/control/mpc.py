@@ -172,31 +172,34 @@ def jerk_along(mca: Any) -> bool:
     return mca.jerk_along_force == 1 or (mca.jerk_along_force == 2 and not mca.preview)
 
 
+def with_preview_switch(value: int, preview: Any) -> bool:
+    """An MPC option of the kind 0 never, 1 always, 2 only with preview: whether it is on."""
+    return value == 1 or (value == 2 and bool(preview))
+
+
 def tracking_lag_on(mca: Any) -> bool:
     """Whether the prediction models the base's tracking lag (``mca.tracking_lag``: 0 never,
     the default; 1 always; 2 only with preview, where it was measured to help)."""
-    return mca.tracking_lag == 1 or (mca.tracking_lag == 2 and bool(mca.preview))
+    return with_preview_switch(mca.tracking_lag, mca.preview)
 
 
 def jerk_wheels_on(mca: Any) -> bool:
     """Whether the first stage's jerk bound follows the wheels' direction
     (``mca.jerk_along_wheels``: 0 never, 1 always, 2 only with preview); only where the
     split bound of ``mca.jerk_along_force`` is off (that one turns every stage's bound)."""
-    on = mca.jerk_along_wheels == 1 or (mca.jerk_along_wheels == 2 and bool(mca.preview))
-    return on and not jerk_along(mca)
+    return with_preview_switch(mca.jerk_along_wheels, mca.preview) and not jerk_along(mca)
 
 
 def rest_deadband_on(mca: Any) -> bool:
     """Whether the plan carries the rest deadband (``mca.rest_deadband``: 0 never; 1 always;
     2 only with preview, the default, where it was measured to help) with a weight > 0."""
-    on = mca.rest_deadband == 1 or (mca.rest_deadband == 2 and bool(mca.preview))
-    return on and mca.w_rest_l1 > 0.0
+    return with_preview_switch(mca.rest_deadband, mca.preview) and mca.w_rest_l1 > 0.0
 
 
 def canal_on(mca: Any) -> bool:
     """Whether the QP carries the canals' long lag per tilt axis (``mca.canal_model``: 0
     never, the default; 1 always; 2 only with preview)."""
-    return mca.canal_model == 1 or (mca.canal_model == 2 and bool(mca.preview))
+    return with_preview_switch(mca.canal_model, mca.preview)
 
 
 def stage_steps(control: ControlParams, dt_s: float) -> NDArray[np.int64]:

@@ -308,55 +308,34 @@ def _validate_mca(m: Mca) -> None:
         raise ParameterError("mca.mode", "must be classical (0) or mpc (1)", tuple(MCA_MODES))
     if m.preview not in (0, 1):
         raise ParameterError("mca.preview", "must be 0/false or 1/true")
-    if m.prediction_trend_s < 0:
-        raise ParameterError("mca.prediction_trend_s", f"must be >= 0, got {m.prediction_trend_s}")
     if m.onset_passthrough not in (0, 1):
         raise ParameterError("mca.onset_passthrough", "must be 0 (off) or 1 (on)")
-    if m.w_classical < 0:
-        raise ParameterError("mca.w_classical", f"must be >= 0, got {m.w_classical}")
     if not 0 < m.classical_substep_s <= m.step_s:
         raise ParameterError("mca.classical_substep_s",
                              f"must be in (0, mca.step_s], got {m.classical_substep_s}")
     if m.jerk_along_force not in (0, 1, 2):
         raise ParameterError("mca.jerk_along_force",
                              "must be 0 (never), 1 (always) or 2 (only without preview)")
-    if m.jerk_along_wheels not in (0, 1, 2):
-        raise ParameterError("mca.jerk_along_wheels",
-                             "must be 0 (never), 1 (always) or 2 (only with preview)")
-    if m.jerk_wheels_stages < 0:
-        raise ParameterError("mca.jerk_wheels_stages",
-                             f"must be >= 0 (0: every stage), got {m.jerk_wheels_stages}")
-    if m.jerk_wheels_max_speed_m_s < 0:
-        raise ParameterError("mca.jerk_wheels_max_speed_m_s",
-                             f"must be >= 0 (0: any speed), got {m.jerk_wheels_max_speed_m_s}")
-    if m.tracking_lag not in (0, 1, 2):
-        raise ParameterError("mca.tracking_lag",
-                             "must be 0 (never), 1 (always) or 2 (only with preview)")
-    if m.tracking_lag_max_s < 0:
-        raise ParameterError("mca.tracking_lag_max_s",
-                             f"must be >= 0, got {m.tracking_lag_max_s}")
-    if m.rest_deadband not in (0, 1, 2):
-        raise ParameterError("mca.rest_deadband",
-                             "must be 0 (never), 1 (always) or 2 (only with preview)")
-    if m.w_rest_l1 < 0:
-        raise ParameterError("mca.w_rest_l1", f"must be >= 0, got {m.w_rest_l1}")
     if m.rest_speed_m_s <= 0:
         raise ParameterError("mca.rest_speed_m_s", f"must be > 0, got {m.rest_speed_m_s}")
-    if m.canal_model not in (0, 1, 2):
-        raise ParameterError("mca.canal_model",
-                             "must be 0 (never), 1 (always) or 2 (only with preview)")
-    if m.w_canal_hinge < 0:
-        raise ParameterError("mca.w_canal_hinge", f"must be >= 0, got {m.w_canal_hinge}")
-    if m.w_canal_hinge_roll < 0:
-        raise ParameterError("mca.w_canal_hinge_roll", f"must be >= 0, got {m.w_canal_hinge_roll}")
-    if m.canal_hinge_speed_m_s < 0:
-        raise ParameterError("mca.canal_hinge_speed_m_s",
-                             f"must be >= 0, got {m.canal_hinge_speed_m_s}")
     if m.canal_hinge_fraction <= 0:
         raise ParameterError("mca.canal_hinge_fraction",
                              f"must be > 0, got {m.canal_hinge_fraction}")
     if m.canal_quadratic not in (0, 1):
         raise ParameterError("mca.canal_quadratic", "must be 0 or 1")
+    # the options of the kind 0 never, 1 always, 2 only with preview (mpc.with_preview_switch)
+    for name in ("jerk_along_wheels", "tracking_lag", "rest_deadband", "canal_model"):
+        if getattr(m, name) not in (0, 1, 2):
+            raise ParameterError(f"mca.{name}",
+                                 "must be 0 (never), 1 (always) or 2 (only with preview)")
+    for name, zero in (("prediction_trend_s", ""), ("w_classical", ""),
+                       ("tracking_lag_max_s", ""), ("w_rest_l1", ""),
+                       ("jerk_wheels_stages", " (0: every stage)"),
+                       ("jerk_wheels_max_speed_m_s", " (0: any speed)"),
+                       ("w_canal_hinge", ""), ("w_canal_hinge_roll", ""),
+                       ("canal_hinge_speed_m_s", "")):
+        if getattr(m, name) < 0:
+            raise ParameterError(f"mca.{name}", f"must be >= 0{zero}, got {getattr(m, name)}")
     if m.solver not in MPC_SOLVERS.values():
         raise ParameterError("mca.solver", "must be osqp (0) or piqp (1)", tuple(MPC_SOLVERS))
     for name in ("solve_period_s", "step_s", "horizon_s", "hall_radius_m", "capability_fraction",
