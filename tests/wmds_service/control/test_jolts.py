@@ -382,6 +382,11 @@ def test_full_scale_run_is_unchanged_by_the_realign_gate() -> None:
                                               "pi.ki_full_speed_m_s": 0.0}))
 
 
+def _states(scenario: str, setup: str, params: dict | None = None) -> np.ndarray:
+    """The plant states of a library run."""
+    result, _ = run_job(prepare_job(scenario, setup, params=params))
+    return result.states
+
 @pytest.mark.parametrize("scenario", ["sumo-reverse-park", "hwenv-roundabout"])
 def test_session6_measures_act_on_the_dynamic_mc_only(scenario: str) -> None:
     """The steer-lag correction and the crawl misalignment bound were measured on the dynamic
@@ -389,20 +394,12 @@ def test_session6_measures_act_on_the_dynamic_mc_only(scenario: str) -> None:
     motion's heading: there they made the crawl ring (sumo-reverse-park kinOLC steer-rate peak
     0.41 -> 4.36 rad/s, hwenv-roundabout kinOLC RMS yaw-acceleration error 0.29 -> 1.02). With
     them switched off a kinOLC run is the same bit for bit; a dynCLC run is not."""
-    def states(setup: str, params: dict | None) -> np.ndarray:
-        result, _ = run_job(prepare_job(scenario, setup, params=params))
-        return result.states
-
-    assert np.array_equal(states("kinOLC", None), states("kinOLC", S6_OFF))
-    assert not np.array_equal(states("dynCLC", None), states("dynCLC", S6_OFF))
+    assert np.array_equal(_states(scenario, "kinOLC"), _states(scenario, "kinOLC", S6_OFF))
+    assert not np.array_equal(_states(scenario, "dynCLC"), _states(scenario, "dynCLC", S6_OFF))
 
 
 def test_session6_measures_leave_full_scale_runs_alone() -> None:
     """Full scale (washout off, the paper's comparison): the three session-6 measures do not
     act, so `wmds reproduce` keeps eq. (8) as it stands (the tire-offset feed-forward had moved
     tjunction dynOLC's RMS ay error 0.308 -> 0.108 and horizontal8 dynCLC's 0.079 -> 0.080)."""
-    def states(params: dict | None) -> np.ndarray:
-        result, _ = run_job(prepare_job("tjunction", "dynCLC", params=params))
-        return result.states
-
-    assert np.array_equal(states(None), states(S6_OFF))
+    assert np.array_equal(_states("tjunction", "dynCLC"), _states("tjunction", "dynCLC", S6_OFF))
